@@ -1,0 +1,101 @@
+cmake_minimum_required(VERSION 3.22)
+project(facet VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(FACET_TESTS "Build the test suite" ON)
+option(FACET_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(FACET_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(FACET_BENCH "Build the benchmarks (needs the peer libraries)" OFF)
+
+add_compile_options(-Wall -Wextra)
+if(FACET_FUZZ)
+  # Coverage instrumentation and sanitizers on every library the fuzz targets exercise.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(FACET_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(DRACO REQUIRED IMPORTED_TARGET draco)
+find_package(TinyGLTF QUIET)
+if(NOT TARGET TinyGLTF::tinygltf)
+  pkg_check_modules(TINYGLTF REQUIRED IMPORTED_TARGET tinygltf)
+endif()
+
+# Every target includes by full path from the repository root: "core/mesh/mesh.h".
+include_directories(${PROJECT_SOURCE_DIR})
+
+# core: geometry algorithms; Eigen and the standard library only.
+add_library(facet_core STATIC
+  core/mesh/mesh.cpp
+  core/mesh/mesh_ops.cpp
+  core/mesh/halfedge_mesh.cpp
+  core/analysis/measures.cpp
+  core/analysis/topology.cpp
+  core/analysis/curvature.cpp
+  core/analysis/analyze.cpp
+)
+target_link_libraries(facet_core PUBLIC Eigen3::Eigen)
+
+# io: file formats, glTF and Draco at the edge of core.
+add_library(facet_io STATIC
+  core/io/mesh_io.cpp
+  core/io/text_reader.cpp
+  core/io/obj.cpp
+  core/io/ply.cpp
+  core/io/stl.cpp
+  core/io/off.cpp
+  core/io/gltf.cpp
+)
+if(TARGET TinyGLTF::tinygltf)
+  set(FACET_TINYGLTF TinyGLTF::tinygltf)
+else()
+  set(FACET_TINYGLTF PkgConfig::TINYGLTF)
+endif()
+# Order matters: Debian's libdraco.so exports its own, older copy of tinygltf. Linking
+# libtinygltf first puts it first in DT_NEEDED, so tinygltf's symbols bind to the library
+# whose struct layouts match <tiny_gltf.h> (the other order crashes in ~Model()).
+target_link_libraries(facet_io PUBLIC facet_core PRIVATE ${FACET_TINYGLTF} PkgConfig::DRACO nlohmann_json::nlohmann_json)
+
+# jobs: the job registry, parameter schemas and the job types.
+add_library(facet_jobs STATIC
+  server/jobs/registry.cpp
+  server/jobs/schema.cpp
+  server/jobs/mesh_stats.cpp
+  server/jobs/analyze_job.cpp
+  server/jobs/convert_job.cpp
+)
+target_link_libraries(facet_jobs PUBLIC facet_core facet_io nlohmann_json::nlohmann_json)
+target_compile_definitions(facet_jobs PUBLIC FACET_VERSION="${PROJECT_VERSION}")
+
+# The executable: the CLI verbs (and later the server).
+add_executable(facet
+  server/main.cpp
+  server/cli/cli.cpp
+  server/cli/progress_bar.cpp
+)
+target_link_libraries(facet PRIVATE facet_jobs)
+set_target_properties(facet PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+if(FACET_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(FACET_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
+if(FACET_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,20 @@
+#include "core/mesh/mesh_ops.h"
+#include "server/jobs/registry.h"
+
+namespace facet::jobs {
+
+json mesh_stats(const Mesh& mesh) {
+  const BoundingBox box = bounding_box(mesh);
+  std::size_t triangles = 0;
+  for (std::size_t f = 0; f < mesh.num_faces(); ++f) triangles += mesh.face_size(f) >= 3 ? mesh.face_size(f) - 2 : 0;
+  json attributes = json::array();
+  if (!mesh.normals.empty()) attributes.push_back("normal");
+  if (!mesh.texcoords.empty()) attributes.push_back("texcoord");
+  if (!mesh.colors.empty()) attributes.push_back("color");
+  json s = {{"vertices", mesh.num_vertices()}, {"faces", mesh.num_faces()}, {"triangles", triangles},
+            {"polylines", mesh.polylines.size()}, {"attributes", attributes}};
+  if (!box.empty()) s["bbox"] = {{"min", {box.min.x(), box.min.y(), box.min.z()}}, {"max", {box.max.x(), box.max.y(), box.max.z()}}};
+  return s;
+}
+
+}  // namespace facet::jobs

@@ -1,0 +1,64 @@
+#include "server/jobs/registry.h"
+
+namespace facet::jobs {
+
+void JobRegistry::add(JobType type) { types_.push_back(std::move(type)); }
+
+const JobType* JobRegistry::find(std::string_view name) const {
+  for (const JobType& t : types_)
+    if (t.name == name) return &t;
+  return nullptr;
+}
+
+const JobRegistry& JobRegistry::builtin() {
+  static const JobRegistry registry = [] {
+    JobRegistry r;
+    register_analyze_job(r);
+    register_convert_job(r);
+    return r;
+  }();
+  return registry;
+}
+
+JobSpec parse_job(const json& doc, const JobRegistry& registry) {
+  if (!doc.is_object()) throw ParamErrors(std::vector<ParamError>{{"", "a job must be a JSON object"}});
+  std::vector<ParamError> errors;
+  for (auto it = doc.begin(); it != doc.end(); ++it)
+    if (it.key() != "type" && it.key() != "input" && it.key() != "params")
+      errors.push_back({"/" + it.key(), "unknown field (a job has type, input and params)"});
+  if (!doc.contains("type") || !doc["type"].is_string()) {
+    errors.push_back({"/type", "is required and must be a string"});
+    throw ParamErrors(errors);
+  }
+  JobSpec spec;
+  spec.type = registry.find(doc["type"].get<std::string>());
+  if (!spec.type) {
+    std::string known;
+    for (const auto& t : registry.types()) known += (known.empty() ? "" : ", ") + t.name;
+    errors.push_back({"/type", "unknown job type '" + doc["type"].get<std::string>() + "' (known: " + known + ")"});
+    throw ParamErrors(errors);
+  }
+  if (doc.contains("input")) {
+    const json& in = doc["input"];
+    if (!in.is_object()) {
+      errors.push_back({"/input", "must be an object"});
+    } else {
+      for (auto it = in.begin(); it != in.end(); ++it)
+        if (it.key() != "mesh") errors.push_back({"/input/" + it.key(), "unknown field (input has mesh)"});
+      if (in.contains("mesh")) {
+        if (in["mesh"].is_string() && !in["mesh"].get<std::string>().empty()) spec.mesh = in["mesh"].get<std::string>();
+        else errors.push_back({"/input/mesh", "must be a non-empty string"});
+      }
+    }
+  }
+  if (spec.type->needs_mesh && !spec.mesh && errors.empty())
+    errors.push_back({"/input/mesh", "is required for a " + spec.type->name + " job"});
+  const json params = doc.value("params", json::object());
+  auto perr = validate(spec.type->schema, params, "/params");
+  errors.insert(errors.end(), perr.begin(), perr.end());
+  if (!errors.empty()) throw ParamErrors(errors);
+  spec.params = apply_defaults(spec.type->schema, params);
+  return spec;
+}
+
+}  // namespace facet::jobs

@@ -1,0 +1,65 @@
+#pragma once
+// The job registry: each job type registers its name, parameter schema (with defaults) and
+// run function once; the CLI, the server and /v1/job-types all read it. Adding a job type
+// is one file pair in server/jobs/ plus one line in register_builtin_jobs().
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/io/mesh_io.h"
+#include "core/mesh/mesh.h"
+#include "core/mesh/progress.h"
+#include "server/jobs/schema.h"
+
+namespace facet::jobs {
+
+struct JobResult {
+  std::optional<Mesh> mesh;  //!< the result mesh, if the job makes one
+  json report = json::object();
+  io::WriteOptions write;    //!< how the result mesh is to be encoded
+};
+
+struct JobType {
+  std::string name;
+  std::string summary;
+  json schema;              //!< JSON Schema of params, defaults included
+  bool needs_mesh = true;   //!< input.mesh is required
+  //! Runs the job on a const input (null when the type needs none) with params that were
+  //! validated and completed with defaults.
+  std::function<JobResult(const Mesh* input, const json& params, Progress& progress)> run;
+};
+
+class JobRegistry {
+ public:
+  void add(JobType type);
+  const JobType* find(std::string_view name) const;
+  const std::vector<JobType>& types() const { return types_; }
+  //! The registry with every built-in job type.
+  static const JobRegistry& builtin();
+
+ private:
+  std::vector<JobType> types_;
+};
+
+//! A parsed, validated job document: {"type", "input": {"mesh"}, "params"}.
+struct JobSpec {
+  const JobType* type = nullptr;
+  std::optional<std::string> mesh;  //!< input.mesh: a stored mesh id, or a file path (CLI)
+  json params;                      //!< with defaults applied
+};
+
+//! Parses and validates a job document; throws ParamErrors with pointers into it.
+JobSpec parse_job(const json& doc, const JobRegistry& registry = JobRegistry::builtin());
+
+//! Summary figures of a mesh: counts, bounding box, attributes.
+json mesh_stats(const Mesh& mesh);
+
+// Registration of the built-in types (one line each in registry.cpp).
+void register_analyze_job(JobRegistry& registry);
+void register_convert_job(JobRegistry& registry);
+
+}  // namespace facet::jobs

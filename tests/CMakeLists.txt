@@ -1,0 +1,35 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(FACET_TEST_OUTPUT_DIR ${CMAKE_BINARY_DIR}/test-output)
+file(MAKE_DIRECTORY ${FACET_TEST_OUTPUT_DIR})
+
+function(facet_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE facet_jobs GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    FACET_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    FACET_TEST_OUTPUT_DIR="${FACET_TEST_OUTPUT_DIR}"
+    FACET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    FACET_EXE="$<TARGET_FILE:facet>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${name}" FIXTURES_SETUP glb_outputs)
+endfunction()
+
+# The I/O and mesh suites also run under ASan+UBSan (scripts/test builds build-asan).
+facet_test(mesh_tests core/mesh/halfedge_mesh_test.cpp core/mesh/mesh_ops_test.cpp)
+facet_test(io_tests core/io/readers_test.cpp core/io/writers_test.cpp core/io/bad_input_test.cpp)
+facet_test(analysis_tests core/analysis/analyze_test.cpp)
+if(NOT FACET_SANITIZE)
+  facet_test(cli_tests server/cli_test.cpp server/schema_test.cpp)
+  add_dependencies(cli_tests facet)
+endif()
+
+# Every GLB the suites wrote must pass the Khronos glTF-Validator (npm gltf-validator).
+find_program(NODE node)
+if(NODE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node/node_modules/gltf-validator)
+  add_test(NAME gltf_validator
+           COMMAND ${NODE} ${CMAKE_CURRENT_SOURCE_DIR}/node/validate.mjs ${FACET_TEST_OUTPUT_DIR})
+  set_tests_properties(gltf_validator PROPERTIES FIXTURES_REQUIRED glb_outputs)
+elseif(NOT FACET_SANITIZE)
+  message(WARNING "gltf-validator not installed (tests/node): run scripts/install-deps")
+endif()

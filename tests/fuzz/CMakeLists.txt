@@ -1,0 +1,11 @@
+# libFuzzer targets, one per reader (clang only): scripts/fuzz runs them.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "FACET_FUZZ needs clang (CXX=clang++)")
+endif()
+foreach(format obj ply stl off glb gltf)
+  add_executable(fuzz_${format} fuzz_reader.cpp)
+  target_compile_definitions(fuzz_${format} PRIVATE FACET_FUZZ_FORMAT="${format}")
+  target_compile_options(fuzz_${format} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(fuzz_${format} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(fuzz_${format} PRIVATE facet_core facet_io)
+endforeach()

@@ -1,0 +1,153 @@
+// The CLI as a user runs it: exit codes, one-line errors, no partial output, and the
+// MANIFEST topology of every test mesh through `facet info --json`.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "tests/test_meshes.h"
+
+namespace facet {
+namespace {
+
+using json = nlohmann::json;
+using testing::data_path;
+using testing::output_path;
+
+struct CliRun {
+  int status = -1;
+  std::string out, err;
+};
+
+CliRun run(const std::string& args) {
+  const std::string err_file = output_path("stderr.txt");
+  const std::string cmd = std::string(FACET_EXE) + " " + args + " 2>" + err_file;
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int st = pclose(p);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  std::ifstream e(err_file);
+  r.err.assign(std::istreambuf_iterator<char>(e), {});
+  return r;
+}
+
+std::string write_temp(const std::string& name, const std::string& bytes) {
+  const std::string path = output_path(name);
+  std::ofstream(path, std::ios::binary) << bytes;
+  return path;
+}
+
+void expect_bad(const CliRun& r, const std::string& part) {
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find(part), std::string::npos) << r.err;
+}
+
+TEST(Cli, InfoReportsTheManifestTopologyOfEveryTestMesh) {
+  std::ifstream f(data_path("expected_topology.json"));
+  const json expected = json::parse(f);
+  for (auto it = expected.begin(); it != expected.end(); ++it) {
+    if (it.key()[0] == '_') continue;
+    const CliRun r = run("info " + data_path(it.key()) + " --json");
+    ASSERT_EQ(r.status, 0) << it.key() << ": " << r.err;
+    const json record = json::parse(r.out);
+    EXPECT_EQ(record["status"], "succeeded");
+    EXPECT_EQ(record["type"], "analyze");
+    const json& report = record["result"]["report"];
+    for (auto e = it.value().begin(); e != it.value().end(); ++e)
+      EXPECT_EQ(report[e.key()], e.value()) << it.key() << " " << e.key();
+    // Closed manifold meshes: Euler characteristic from the genus, per shell.
+    if (report["closed"] == true) {
+      EXPECT_EQ(report["euler"].get<long long>(), 2 * report["shells"].get<long long>() - 2 * report["genus"].get<long long>()) << it.key();
+    }
+  }
+}
+
+TEST(Cli, ConvertWritesEveryFormatAndRunTakesAJob) {
+  for (const char* ext : {"glb", "gltf", "obj", "ply", "off", "stl"}) {
+    const std::string out = output_path(std::string("converted.") + ext);
+    std::filesystem::remove(out);
+    const CliRun r = run("convert " + data_path("fandisk.obj") + " " + out + " --quiet");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const CliRun back = run("info " + out + " --json");
+    ASSERT_EQ(back.status, 0) << back.err;
+    const json rep = json::parse(back.out)["result"]["report"];
+    EXPECT_EQ(rep["vertices"], 6475) << ext;
+    EXPECT_EQ(rep["faces"], 12946) << ext;
+    EXPECT_EQ(rep["closed"], true) << ext;
+  }
+  const CliRun nodraco = run("convert " + data_path("Box_Draco.glb") + " " + output_path("box_plain.glb") + " --no-draco --json");
+  ASSERT_EQ(nodraco.status, 0) << nodraco.err;
+  EXPECT_EQ(json::parse(nodraco.out)["result"]["report"]["draco"], false);
+
+  const std::string job = write_temp("job.json", json{{"type", "analyze"}, {"input", {{"mesh", data_path("kitten.off")}}},
+                                                     {"params", {{"color_by", "mean"}}}}.dump());
+  const CliRun r = run("run " + job + " -o " + output_path("kitten_mean.glb") + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json record = json::parse(r.out);
+  EXPECT_EQ(record["result"]["report"]["genus"], 1);
+  EXPECT_EQ(record["params"]["curvature"], "voronoi");  // the default, filled in
+  EXPECT_GT(record["result"]["bytes"].get<int>(), 1000);
+}
+
+TEST(Cli, BadInputExitsTwoWithOneLineAndWritesNothing) {
+  const std::string out = output_path("must_not_exist.glb");
+  std::filesystem::remove(out);
+  const std::string good_ply = [] {
+    std::ifstream f(data_path("cube_quads.ply"));
+    return std::string(std::istreambuf_iterator<char>(f), {});
+  }();
+  std::string bin_ply = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  bin_ply += std::string(20, '\0');
+  struct Case {
+    std::string name, bytes, part;
+  };
+  const std::vector<Case> cases = {
+      {"truncated.ply", bin_ply, "truncated.ply: byte"},
+      {"truncated.stl", std::string(84, '\0').replace(80, 4, "\x05\0\0\0", 4) + std::string(60, '\x01'), "truncated.stl"},
+      {"huge.ply", "ply\nformat ascii 1.0\nelement vertex 1000000000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n", "1000000000000"},
+      {"range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "range.obj:4"},
+      {"nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "nan.obj:2"},
+      {"empty.obj", "", "empty"},
+      {"random.bin", std::string("\x13\x37\xfe\x01\x99\x42garbage\x00\x01", 16), "random.bin"},
+  };
+  for (const Case& c : cases) {
+    const std::string in = write_temp(c.name, c.bytes);
+    expect_bad(run("convert " + in + " " + out), c.part);
+    expect_bad(run("info " + in), c.part);
+    EXPECT_FALSE(std::filesystem::exists(out)) << c.name;
+  }
+  for (const auto& entry : std::filesystem::directory_iterator(FACET_TEST_OUTPUT_DIR))
+    EXPECT_EQ(entry.path().string().find(".tmp-"), std::string::npos) << "temporary file left: " << entry.path();
+  (void)good_ply;
+}
+
+TEST(Cli, UsageAndJobErrors) {
+  expect_bad(run("frobnicate"), "unknown command");
+  expect_bad(run("info"), "info needs");
+  expect_bad(run("convert a.obj"), "convert needs");
+  expect_bad(run("convert " + data_path("fandisk.obj") + " out.xyz"), "unknown output format");
+  expect_bad(run("convert " + data_path("fandisk.obj") + " " + output_path("x.glb") + " --position-bits 40"), "/params/position_bits");
+  expect_bad(run("info /nonexistent/mesh.obj"), "cannot open");
+  const std::string bad_json = write_temp("bad.json", "{\"type\": \"analyze\",");
+  expect_bad(run("run " + bad_json), "bad.json: invalid JSON");
+  const std::string bad_param = write_temp("bad_param.json", json{{"type", "analyze"}, {"input", {{"mesh", data_path("kitten.off")}}}, {"params", {{"curvature", "gauss"}, {"colour", 1}}}}.dump());
+  const CliRun r = run("run " + bad_param);
+  expect_bad(r, "/params/curvature: must be one of voronoi, barycentric");
+  EXPECT_NE(r.err.find("/params/colour: unknown parameter"), std::string::npos);
+  const std::string bad_type = write_temp("bad_type.json", R"({"type": "smooth"})");
+  expect_bad(run("run " + bad_type), "unknown job type 'smooth'");
+  const std::string no_mesh = write_temp("no_mesh.json", R"({"type": "analyze"})");
+  expect_bad(run("run " + no_mesh), "/input/mesh: is required");
+  EXPECT_EQ(run("--help").status, 0);
+}
+
+}  // namespace
+}  // namespace facet

@@ -1,0 +1,49 @@
+// proto/schemas/<type>.schema.json must equal the registry's schema (whose defaults come
+// from the C++ options structs): regenerate with scripts/gen-schemas after a change.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "server/jobs/registry.h"
+
+namespace facet::jobs {
+namespace {
+
+TEST(Schemas, ProtoFilesEqualTheRegistry) {
+  for (const JobType& t : JobRegistry::builtin().types()) {
+    const std::string path = std::string(FACET_SOURCE_DIR) + "/proto/schemas/" + t.name + ".schema.json";
+    std::ifstream f(path);
+    ASSERT_TRUE(f.good()) << path << " is missing (run scripts/gen-schemas)";
+    EXPECT_EQ(json::parse(f), t.schema) << path << " differs from the registry (run scripts/gen-schemas)";
+  }
+}
+
+TEST(Schemas, DefaultsValidateAndBadValuesNameTheField) {
+  for (const JobType& t : JobRegistry::builtin().types()) {
+    EXPECT_TRUE(validate(t.schema, apply_defaults(t.schema, json::object())).empty()) << t.name;
+  }
+  const JobType* convert = JobRegistry::builtin().find("convert");
+  ASSERT_NE(convert, nullptr);
+  auto e = validate(convert->schema, {{"position_bits", 0}, {"draco", "yes"}, {"extra", 1}}, "/params");
+  ASSERT_EQ(e.size(), 3u);
+  std::set<std::string> pointers;
+  for (auto& x : e) pointers.insert(x.pointer);
+  EXPECT_TRUE(pointers.count("/params/position_bits"));
+  EXPECT_TRUE(pointers.count("/params/draco"));
+  EXPECT_TRUE(pointers.count("/params/extra"));
+  EXPECT_TRUE(validate(convert->schema, {{"position_bits", 12.0}}).empty());  // 12.0 is an integer
+  EXPECT_FALSE(validate(convert->schema, {{"position_bits", 12.5}}).empty());
+}
+
+TEST(Schemas, ParseJobAppliesDefaults) {
+  const JobSpec s = parse_job({{"type", "analyze"}, {"input", {{"mesh", "m1"}}}});
+  EXPECT_EQ(s.type->name, "analyze");
+  EXPECT_EQ(*s.mesh, "m1");
+  EXPECT_EQ(s.params["curvature"], "voronoi");
+  EXPECT_EQ(s.params["color_by"], "none");
+  EXPECT_THROW(parse_job({{"type", "analyze"}, {"input", {{"mesh", 5}}}}), ParamErrors);
+  EXPECT_THROW(parse_job({{"type", "analyze"}, {"input", {{"mesh", "m"}}}, {"extra", 1}}), ParamErrors);
+}
+
+}  // namespace
+}  // namespace facet::jobs
