@@ -80,13 +80,27 @@ add_library(facet_jobs STATIC
 target_link_libraries(facet_jobs PUBLIC facet_core facet_io nlohmann_json::nlohmann_json)
 target_compile_definitions(facet_jobs PUBLIC FACET_VERSION="${PROJECT_VERSION}")
 
-# The executable: the CLI verbs (and later the server).
+# server: the store (SQLite + blobs), the job queue and workers, the HTTP API.
+find_package(SQLite3 REQUIRED)
+find_package(OpenSSL REQUIRED)
+find_package(Threads REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+add_library(facet_server STATIC
+  server/jobs/sqlite_store.cpp
+  server/jobs/job_manager.cpp
+  server/http/problem.cpp
+  server/http/server.cpp
+)
+target_link_libraries(facet_server PUBLIC facet_jobs PkgConfig::HTTPLIB SQLite::SQLite3 OpenSSL::Crypto Threads::Threads)
+
+# The executable: the CLI verbs and `facet serve`.
 add_executable(facet
   server/main.cpp
   server/cli/cli.cpp
+  server/cli/serve.cpp
   server/cli/progress_bar.cpp
 )
-target_link_libraries(facet PRIVATE facet_jobs)
+target_link_libraries(facet PRIVATE facet_server)
 set_target_properties(facet PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 if(FACET_TESTS)

@@ -23,6 +23,10 @@ if(NOT FACET_SANITIZE)
   facet_test(cli_tests server/cli_test.cpp server/schema_test.cpp)
   add_dependencies(cli_tests facet)
 endif()
+# The API through real HTTP (also under ASan+UBSan: the server parses untrusted requests).
+facet_test(api_tests api/api_test.cpp)
+target_link_libraries(api_tests PRIVATE facet_server)
+add_dependencies(api_tests facet)
 
 # Every GLB the suites wrote must pass the Khronos glTF-Validator (npm gltf-validator).
 find_program(NODE node)
@@ -32,4 +36,10 @@ if(NODE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node/node_modules/gltf-validator)
   set_tests_properties(gltf_validator PROPERTIES FIXTURES_REQUIRED glb_outputs)
 elseif(NOT FACET_SANITIZE)
   message(WARNING "gltf-validator not installed (tests/node): run scripts/install-deps")
+endif()
+
+# Real responses of every route validated against proto/openapi.json (ajv), in node.
+if(NODE AND NOT FACET_SANITIZE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node/node_modules/ajv)
+  add_test(NAME openapi_contract COMMAND ${NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/node/openapi.test.mjs)
+  set_tests_properties(openapi_contract PROPERTIES ENVIRONMENT "FACET_EXE=$<TARGET_FILE:facet>" TIMEOUT 120)
 endif()

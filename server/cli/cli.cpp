@@ -26,9 +26,11 @@ struct UsageError : InvalidInput {
 const char* kUsage =
     "usage: facet <command> [options]\n"
     "\n"
+    "  facet serve   [--host H] [--port P] [--data DIR] [--workers N] [limits...]\n"
+    "                                             the HTTP API and the web page (facet serve --help)\n"
     "  facet run     JOB.json [-o OUT] [--json]   run any job (a JSON job document)\n"
     "  facet info    MESH [--json]                analyze a mesh: counts, topology, curvature\n"
-    "  facet convert IN OUT [--no-draco] [--position-bits N]\n"
+    "  facet convert IN OUT [--no-draco] [--no-normals] [--position-bits N]\n"
     "                                             re-encode; the format follows OUT's extension\n"
     "  facet job-types [--json]                   list job types and their parameter schemas\n"
     "  facet version\n"
@@ -52,7 +54,7 @@ std::string iso_now() {
 struct Args {
   std::vector<std::string> positional;
   std::string out;
-  bool json = false, quiet = false, no_draco = false;
+  bool json = false, quiet = false, no_draco = false, no_normals = false;
   std::optional<int> position_bits;
 };
 
@@ -68,6 +70,7 @@ Args parse_args(int argc, char** argv, int first) {
     else if (s == "--json") a.json = true;
     else if (s == "--quiet" || s == "-q") a.quiet = true;
     else if (s == "--no-draco") a.no_draco = true;
+    else if (s == "--no-normals") a.no_normals = true;
     else if (s == "--position-bits") {
       const std::string v = value();
       try {
@@ -188,6 +191,7 @@ int cmd_convert(Args a) {
   if (a.positional.size() != 2) throw UsageError("convert needs IN and OUT");
   json params = json::object();
   if (a.no_draco) params["draco"] = false;
+  if (a.no_normals) params["normals"] = false;
   if (a.position_bits) params["position_bits"] = *a.position_bits;
   a.out = a.positional[1];
   return execute({{"type", "convert"}, {"input", {{"mesh", a.positional[0]}}}, {"params", params}}, "convert", ".", a,
@@ -228,6 +232,7 @@ int main(int argc, char** argv) {
       std::printf("facet %s\n", FACET_VERSION);
       return 0;
     }
+    if (cmd == "serve") return serve_main(argc, argv);
     const Args a = parse_args(argc, argv, 2);
     if (cmd == "run") return cmd_run(a);
     if (cmd == "info") return cmd_info(a);

@@ -6,5 +6,7 @@
 namespace facet::cli {
 
 int main(int argc, char** argv);
+//! `facet serve`: argv[1] is "serve". Throws InvalidInput on bad flags.
+int serve_main(int argc, char** argv);
 
 }  // namespace facet::cli

@@ -14,7 +14,8 @@ json convert_schema() {
        {"position_bits", int_param(d.position_bits, 1, 30, "Draco quantization bits for positions.")},
        {"normal_bits", int_param(d.normal_bits, 1, 30, "Draco quantization bits for normals.")},
        {"texcoord_bits", int_param(d.texcoord_bits, 1, 30, "Draco quantization bits for texture coordinates.")},
-       {"color_bits", int_param(d.color_bits, 1, 30, "Draco quantization bits for colours.")}});
+       {"color_bits", int_param(d.color_bits, 1, 30, "Draco quantization bits for colours.")},
+       {"normals", bool_param(d.normals, "glTF: add smooth vertex normals when the mesh has none.")}});
 }
 
 JobResult run_convert(const Mesh* input, const json& params, Progress& progress) {
@@ -25,10 +26,11 @@ JobResult run_convert(const Mesh* input, const json& params, Progress& progress)
   out.write.normal_bits = params["normal_bits"];
   out.write.texcoord_bits = params["texcoord_bits"];
   out.write.color_bits = params["color_bits"];
+  out.write.normals = params["normals"];
   out.mesh = *input;
   out.report = {{"draco", out.write.draco}, {"position_bits", out.write.position_bits},
                 {"normal_bits", out.write.normal_bits}, {"texcoord_bits", out.write.texcoord_bits},
-                {"color_bits", out.write.color_bits}};
+                {"color_bits", out.write.color_bits}, {"normals", out.write.normals}};
   progress.update("convert", 1.0);
   return out;
 }

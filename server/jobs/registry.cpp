@@ -52,7 +52,7 @@ JobSpec parse_job(const json& doc, const JobRegistry& registry) {
     }
   }
   if (spec.type->needs_mesh && !spec.mesh && errors.empty())
-    errors.push_back({"/input/mesh", "is required for a " + spec.type->name + " job"});
+    errors.push_back({"/input/mesh", "is required by job type " + spec.type->name});
   const json params = doc.value("params", json::object());
   auto perr = validate(spec.type->schema, params, "/params");
   errors.insert(errors.end(), perr.begin(), perr.end());

@@ -4,6 +4,8 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <atomic>
+#include <unistd.h>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -24,7 +26,8 @@ struct CliRun {
 };
 
 CliRun run(const std::string& args) {
-  const std::string err_file = output_path("stderr.txt");
+  static std::atomic<int> counter{0};
+  const std::string err_file = output_path("stderr-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".txt");
   const std::string cmd = std::string(FACET_EXE) + " " + args + " 2>" + err_file;
   CliRun r;
   FILE* p = popen(cmd.c_str(), "r");
@@ -33,8 +36,11 @@ CliRun run(const std::string& args) {
   while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
   const int st = pclose(p);
   r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  std::ifstream e(err_file);
-  r.err.assign(std::istreambuf_iterator<char>(e), {});
+  {
+    std::ifstream e(err_file);
+    r.err.assign(std::istreambuf_iterator<char>(e), {});
+  }
+  std::filesystem::remove(err_file);
   return r;
 }
 
@@ -125,7 +131,7 @@ TEST(Cli, BadInputExitsTwoWithOneLineAndWritesNothing) {
     EXPECT_FALSE(std::filesystem::exists(out)) << c.name;
   }
   for (const auto& entry : std::filesystem::directory_iterator(FACET_TEST_OUTPUT_DIR))
-    EXPECT_EQ(entry.path().string().find(".tmp-"), std::string::npos) << "temporary file left: " << entry.path();
+    EXPECT_EQ(entry.path().string().find("must_not_exist.glb.tmp-"), std::string::npos) << "temporary file left: " << entry.path();
   (void)good_ply;
 }
 

@@ -1,0 +1,104 @@
+#pragma once
+// JobManager: the queue and the worker pool (separate from the HTTP threads), live progress
+// and events, cancellation, the run-time limit, restart recovery and graceful shutdown.
+// One Progress object per running job carries both progress (to /events) and cancellation
+// (from DELETE) into the algorithm.
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include "core/mesh/errors.h"
+#include "server/jobs/registry.h"
+#include "server/jobs/store.h"
+
+namespace facet::jobs {
+
+struct Limits {
+  std::size_t max_upload_bytes = std::size_t(512) << 20;  //!< 413 above
+  std::size_t max_faces = 50'000'000;                     //!< 422 above
+  std::size_t max_grid_cells = std::size_t(512) * 512 * 512;  //!< 422 above
+  double max_job_seconds = 3600;                          //!< then failed
+  std::size_t max_queued = 1000;                          //!< 429 above
+  double retention_days = 0;                              //!< 0 keeps results for ever
+};
+
+//! The queue is full (429).
+struct QueueFull : std::runtime_error {
+  QueueFull(std::size_t limit, double retry_after)
+      : std::runtime_error("the queue holds its limit of " + std::to_string(limit) + " jobs"), retry_after_seconds(retry_after) {}
+  double retry_after_seconds;
+};
+
+//! The input is valid but over a configured limit, or undecodable (422).
+struct Unprocessable : InvalidInput {
+  using InvalidInput::InvalidInput;
+};
+
+struct JobCounts {
+  std::map<std::pair<std::string, std::string>, std::uint64_t> finished;  //!< (type, status) → count
+  std::vector<double> duration_buckets;  //!< upper bounds, seconds
+  std::map<std::string, std::vector<std::uint64_t>> duration_counts;  //!< per type, cumulative per bucket
+  std::map<std::string, double> duration_sum;
+  std::size_t queued = 0, running = 0;
+};
+
+class JobManager {
+ public:
+  JobManager(Store& store, const JobRegistry& registry, Limits limits, int workers);
+  ~JobManager();
+
+  //! Validates input.mesh, stores and queues the job; throws ParamErrors, QueueFull, or
+  //! InvalidInput when the input mesh does not exist.
+  JobRecord submit(const JobSpec& spec);
+  //! The record with live progress; nullopt for unknown ids.
+  std::optional<JobRecord> get(const std::string& id);
+  //! Cancels a queued or running job; false when the id is unknown.
+  bool cancel(const std::string& id);
+  //! Waits until the job's state differs from `version` (or the timeout passes); returns
+  //! the record and its new version. Unknown ids give nullopt.
+  std::optional<std::pair<JobRecord, std::uint64_t>> wait_change(const std::string& id, std::uint64_t version,
+                                                                   std::chrono::milliseconds timeout);
+  //! Stores an uploaded or produced mesh file (a temporary file of the store) after decoding
+  //! it; throws Unprocessable naming the problem when it cannot be read or is over a limit.
+  MeshRecord add_mesh_file(const std::string& temp_file, const std::string& format, const std::string& sha256,
+                           std::uint64_t bytes, const std::string& source_job = "");
+  //! Decodes a stored mesh.
+  Mesh load_mesh(const MeshRecord& record);
+
+  //! Stops taking jobs; lets running jobs finish for `grace`, then cancels them and puts
+  //! them back in the queue (in the store) for the next start.
+  void shutdown(std::chrono::milliseconds grace);
+
+  JobCounts counts();
+  const Limits& limits() const { return limits_; }
+  Store& store() { return store_; }
+
+ private:
+  struct Live;
+  void worker_loop();
+  void watchdog_loop();
+  void run(const std::shared_ptr<Live>& live);
+  void finish(const std::shared_ptr<Live>& live);
+
+  Store& store_;
+  const JobRegistry& registry_;
+  Limits limits_;
+  std::mutex mu_;
+  std::condition_variable queue_cv_;
+  std::deque<std::string> queue_;
+  std::map<std::string, std::shared_ptr<Live>> live_;  // queued and running jobs, and recent ones
+  std::vector<std::thread> workers_;
+  std::thread watchdog_;
+  std::atomic<bool> stopping_{false};
+  std::atomic<bool> accepting_{true};
+  double mean_job_seconds_ = 1.0;
+  JobCounts counts_;
+};
+
+}  // namespace facet::jobs

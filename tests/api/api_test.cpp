@@ -1,0 +1,486 @@
+// The HTTP API through real HTTP: the server runs in this process on a free port (or as a
+// child process where it must be killed), with a fresh data directory per test.
+#include "tests/test_meshes.h"  // Eigen before <httplib.h> (whose <resolv.h> defines _res)
+
+#include <gtest/gtest.h>
+#include <httplib.h>
+#include <signal.h>
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include "core/io/mesh_io.h"
+#include "server/http/server.h"
+
+namespace facet {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using testing::data_path;
+using Clock = std::chrono::steady_clock;
+
+std::string fresh_dir(const std::string& name) {
+  const fs::path p = fs::path(FACET_TEST_OUTPUT_DIR) / ("api-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+std::string file_bytes(const std::string& path) { return io::read_file(path); }
+
+// A server in this process.
+struct TestServer {
+  explicit TestServer(const std::string& name, http::ServerOptions o = {}) {
+    o.host = "127.0.0.1";
+    o.port = 0;
+    if (o.data_dir == "data") o.data_dir = fresh_dir(name);
+    if (o.workers == 0) o.workers = 2;
+    o.log_requests = false;
+    o.proto_dir = std::string(FACET_SOURCE_DIR) + "/proto";
+    o.shutdown_grace_seconds = 0;
+    server = std::make_unique<http::Server>(o);
+    port = server->bind();
+    thread = std::thread([this] { server->listen(); });
+    client = std::make_unique<httplib::Client>("127.0.0.1", port);
+    client->set_read_timeout(60);
+  }
+  ~TestServer() {
+    server->stop();
+    thread.join();
+  }
+  std::unique_ptr<http::Server> server;
+  int port = 0;
+  std::thread thread;
+  std::unique_ptr<httplib::Client> client;
+};
+
+json body(const httplib::Result& r) { return json::parse(r->body); }
+
+void expect_problem(const httplib::Result& r, int status, const std::string& part = "") {
+  ASSERT_TRUE(r) << "no response";
+  EXPECT_EQ(r->status, status) << r->body;
+  EXPECT_EQ(r->get_header_value("Content-Type"), "application/problem+json");
+  const json p = json::parse(r->body);
+  EXPECT_EQ(p["status"], status);
+  EXPECT_TRUE(p.contains("title") && p.contains("detail") && p.contains("type"));
+  if (!part.empty()) {
+    EXPECT_NE(r->body.find(part), std::string::npos) << r->body;
+  }
+}
+
+std::string upload(httplib::Client& c, const std::string& bytes, const std::string& query = "", int expect = 201) {
+  auto r = c.Post(("/v1/meshes" + query).c_str(), bytes, "application/octet-stream");
+  EXPECT_TRUE(r);
+  if (!r) return "";
+  EXPECT_EQ(r->status, expect) << r->body;
+  return r->status == 201 ? body(r)["id"].get<std::string>() : "";
+}
+
+json submit(httplib::Client& c, const json& job, const std::string& query = "") {
+  auto r = c.Post(("/v1/jobs" + query).c_str(), job.dump(), "application/json");
+  EXPECT_TRUE(r);
+  EXPECT_TRUE(r->status == 202 || r->status == 200) << r->body;
+  return body(r);
+}
+
+json wait_for(httplib::Client& c, const std::string& id, double seconds = 60) {
+  const auto deadline = Clock::now() + std::chrono::milliseconds(static_cast<long long>(seconds * 1000));
+  json rec;
+  while (Clock::now() < deadline) {
+    auto r = c.Get(("/v1/jobs/" + id).c_str());
+    if (r && r->status == 200) {
+      rec = body(r);
+      const std::string s = rec["status"];
+      if (s == "succeeded" || s == "failed" || s == "cancelled") return rec;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return rec;
+}
+
+const std::string& big_mesh() {  // 1.3 M triangles as binary PLY: a job on it runs a second or more
+  static const std::string bytes = io::write_mesh(testing::icosphere(8), io::Format::Ply);
+  return bytes;
+}
+
+TEST(Api, HealthJobTypesAndContract) {
+  TestServer s("health");
+  auto h = s.client->Get("/healthz");
+  ASSERT_TRUE(h);
+  EXPECT_EQ(h->status, 200);
+  EXPECT_EQ(body(h)["status"], "ok");
+  auto t = s.client->Get("/v1/job-types");
+  ASSERT_EQ(t->status, 200);
+  std::set<std::string> names;
+  for (const json& jt : body(t)) {
+    names.insert(jt["name"]);
+    EXPECT_EQ(jt["schema"]["type"], "object");
+  }
+  EXPECT_TRUE(names.count("analyze") && names.count("convert"));
+  auto o = s.client->Get("/openapi.json");
+  ASSERT_EQ(o->status, 200);
+  EXPECT_EQ(body(o)["openapi"].get<std::string>().substr(0, 3), "3.1");
+  auto m = s.client->Get("/metrics");
+  ASSERT_EQ(m->status, 200);
+  EXPECT_NE(m->body.find("facet_queue_depth"), std::string::npos);
+}
+
+TEST(Api, UploadEveryFormatAndReadStatsBack) {
+  TestServer s("upload");
+  const std::vector<std::pair<std::string, std::string>> files = {
+      {"spot_control_mesh.obj", ""}, {"cube_quads.ply", ""}, {"icosahedron_ascii.stl", ""}, {"icosahedron_binary.stl", "?format=stl"},
+      {"cube_vc.off", ""}, {"fairing-cross.off", ""}, {"Box.glb", ""}, {"Box_Draco.glb", ""}, {"Duck.glb", ""}};
+  for (const auto& [f, q] : files) {
+    const Mesh expected = io::read_mesh_file(data_path(f));
+    const std::string id = upload(*s.client, file_bytes(data_path(f)), q);
+    auto r = s.client->Get(("/v1/meshes/" + id).c_str());
+    ASSERT_EQ(r->status, 200) << f;
+    const json m = body(r);
+    EXPECT_EQ(m["stats"]["vertices"], expected.num_vertices()) << f;
+    EXPECT_EQ(m["stats"]["faces"], expected.num_faces()) << f;
+    EXPECT_EQ(m["bytes"], file_bytes(data_path(f)).size());
+  }
+  // glTF as text with the content type.
+  io::WriteOptions plain;
+  plain.draco = false;
+  auto r = s.client->Post("/v1/meshes", io::write_mesh(testing::tetrahedron(), io::Format::Gltf, plain), "model/gltf+json");
+  ASSERT_EQ(r->status, 201) << r->body;
+  EXPECT_EQ(body(r)["format"], "gltf");
+  EXPECT_EQ(body(r)["stats"]["faces"], 4);
+}
+
+TEST(Api, AnalyzeConvertEventsResultChainAndList) {
+  TestServer s("jobs");
+  const std::string mesh = upload(*s.client, file_bytes(data_path("kitten.off")));
+  // analyze, followed on /events to the end
+  const json job = submit(*s.client, {{"type", "analyze"}, {"input", {{"mesh", mesh}}}, {"params", {{"color_by", "gaussian"}}}});
+  EXPECT_EQ(job["status"], "queued");
+  std::string stream;
+  auto ev = s.client->Get(("/v1/jobs/" + job["id"].get<std::string>() + "/events").c_str(),
+                          [&](const char* data, std::size_t n) {
+                            stream.append(data, n);
+                            return true;
+                          });
+  ASSERT_TRUE(ev);
+  EXPECT_EQ(ev->get_header_value("Content-Type"), "text/event-stream");
+  EXPECT_NE(stream.find("event: status"), std::string::npos);
+  EXPECT_NE(stream.find("event: progress"), std::string::npos);
+  EXPECT_NE(stream.find("\"status\":\"succeeded\""), std::string::npos) << stream;
+  const json done = wait_for(*s.client, job["id"]);
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  EXPECT_EQ(done["result"]["report"]["genus"], 1);
+  EXPECT_EQ(done["result"]["report"]["closed"], true);
+  // the result, decoded
+  auto res = s.client->Get(("/v1/jobs/" + done["id"].get<std::string>() + "/result").c_str());
+  ASSERT_EQ(res->status, 200);
+  EXPECT_EQ(res->get_header_value("Content-Type"), "model/gltf-binary");
+  const Mesh result = io::read_mesh(res->body, io::Format::Glb, "result.glb");
+  EXPECT_EQ(result.num_vertices(), 2500u);
+  EXPECT_EQ(result.num_faces(), 5000u);
+  EXPECT_EQ(result.colors.values.size() > 0, true);
+  EXPECT_NE(res->body.find("\"extras\""), std::string::npos);
+  auto obj = s.client->Get(("/v1/jobs/" + done["id"].get<std::string>() + "/result?format=obj").c_str());
+  ASSERT_EQ(obj->status, 200);
+  EXPECT_EQ(io::read_mesh(obj->body, io::Format::Obj, "r.obj").num_faces(), 5000u);
+  // chain: convert the previous result, waiting for it
+  const json conv = submit(*s.client, {{"type", "convert"}, {"input", {{"mesh", done["result"]["mesh"]}}}, {"params", {{"draco", false}}}}, "?wait=30");
+  ASSERT_EQ(conv["status"], "succeeded") << conv.dump();
+  auto plain = s.client->Get(("/v1/jobs/" + conv["id"].get<std::string>() + "/result?draco=false").c_str());
+  ASSERT_EQ(plain->status, 200);
+  EXPECT_EQ(plain->body.find("KHR_draco_mesh_compression"), std::string::npos);
+  EXPECT_EQ(io::read_mesh(plain->body, io::Format::Glb, "p.glb").num_faces(), 5000u);
+  // list and filter
+  auto all = s.client->Get("/v1/jobs");
+  ASSERT_EQ(all->status, 200);
+  EXPECT_EQ(body(all)["jobs"].size(), 2u);
+  EXPECT_EQ(body(all)["jobs"][0]["id"], conv["id"]);  // newest first
+  auto filtered = s.client->Get("/v1/jobs?type=analyze&status=succeeded&limit=5");
+  ASSERT_EQ(body(filtered)["jobs"].size(), 1u);
+  EXPECT_EQ(body(filtered)["jobs"][0]["id"], done["id"]);
+  // mesh file download in another format, then delete
+  auto off = s.client->Get(("/v1/meshes/" + mesh + "/file?format=off").c_str());
+  ASSERT_EQ(off->status, 200);
+  EXPECT_EQ(off->body, file_bytes(data_path("kitten.off")));  // the stored upload, as it came
+  auto del = s.client->Delete(("/v1/meshes/" + mesh).c_str());
+  EXPECT_EQ(del->status, 204);
+  expect_problem(s.client->Get(("/v1/meshes/" + mesh).c_str()), 404);
+}
+
+TEST(Api, CancelQueuedAndRunningJobs) {
+  http::ServerOptions o;
+  o.workers = 1;
+  TestServer s("cancel", o);
+  const std::string mesh = upload(*s.client, big_mesh(), "?format=ply");
+  const json running = submit(*s.client, {{"type", "analyze"}, {"input", {{"mesh", mesh}}}});
+  const json queued = submit(*s.client, {{"type", "analyze"}, {"input", {{"mesh", mesh}}}});
+  auto dq = s.client->Delete(("/v1/jobs/" + queued["id"].get<std::string>()).c_str());
+  ASSERT_EQ(dq->status, 202);
+  EXPECT_EQ(body(dq)["status"], "cancelled");
+  // Wait until the first one runs, then cancel it: it must end cancelled within a second.
+  for (int i = 0; i < 500; ++i) {
+    if (body(s.client->Get(("/v1/jobs/" + running["id"].get<std::string>()).c_str()))["status"] == "running") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  const auto t0 = Clock::now();
+  auto dr = s.client->Delete(("/v1/jobs/" + running["id"].get<std::string>()).c_str());
+  ASSERT_EQ(dr->status, 202) << dr->body;
+  const json end = wait_for(*s.client, running["id"], 5);
+  EXPECT_EQ(end["status"], "cancelled");
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 1.0);
+  expect_problem(s.client->Delete(("/v1/jobs/" + running["id"].get<std::string>()).c_str()), 409, "already ended");
+  expect_problem(s.client->Get(("/v1/jobs/" + queued["id"].get<std::string>() + "/result").c_str()), 409);
+}
+
+TEST(Api, RunTimeLimitFailsTheJob) {
+  http::ServerOptions o;
+  o.limits.max_job_seconds = 0.05;
+  TestServer s("timeout", o);
+  const std::string mesh = upload(*s.client, big_mesh(), "?format=ply");
+  const json end = wait_for(*s.client, submit(*s.client, {{"type", "analyze"}, {"input", {{"mesh", mesh}}}})["id"], 10);
+  EXPECT_EQ(end["status"], "failed");
+  EXPECT_NE(end["error"].get<std::string>().find("run time limit"), std::string::npos) << end.dump();
+}
+
+TEST(Api, ErrorPathsAnswerProblemJsonAndTheServerStaysUp) {
+  http::ServerOptions o;
+  o.limits.max_upload_bytes = 100000;
+  o.limits.max_faces = 1000;
+  o.limits.max_queued = 2;
+  o.workers = 1;
+  TestServer s("errors", o);
+  auto& c = *s.client;
+  auto healthy = [&] {
+    auto h = c.Get("/healthz");
+    ASSERT_TRUE(h);
+    EXPECT_EQ(h->status, 200);
+  };
+  expect_problem(c.Post("/v1/jobs", "{\"type\": ", "application/json"), 400, "not valid JSON");
+  healthy();
+  expect_problem(c.Post("/v1/jobs", R"({"type": "frobnicate"})", "application/json"), 400, "unknown job type");
+  healthy();
+  const std::string mesh = upload(c, file_bytes(data_path("spot_control_mesh.obj")));
+  auto bad = c.Post("/v1/jobs", json{{"type", "analyze"}, {"input", {{"mesh", mesh}}}, {"params", {{"curvature", 3}}}}.dump(), "application/json");
+  expect_problem(bad, 400);
+  EXPECT_EQ(body(bad)["errors"][0]["pointer"], "/params/curvature");
+  healthy();
+  expect_problem(c.Post("/v1/jobs", json{{"type", "analyze"}, {"input", {{"mesh", "m-nope"}}}}.dump(), "application/json"), 400, "/input/mesh");
+  expect_problem(c.Get("/v1/jobs/j-unknown"), 404);
+  expect_problem(c.Get("/v1/jobs/j-unknown/result"), 404);
+  expect_problem(c.Get("/v1/meshes/m-unknown/file"), 404);
+  expect_problem(c.Delete("/v1/meshes/m-unknown"), 404);
+  expect_problem(c.Get("/v1/no-such-route"), 404);
+  healthy();
+  // over the upload limit: answered, not hung
+  const auto t0 = Clock::now();
+  expect_problem(c.Post("/v1/meshes", std::string(200000, 'v'), "application/octet-stream"), 413, "FACET_MAX_UPLOAD_BYTES");
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 5.0);
+  healthy();
+  // garbage and over-limit meshes: 422 naming the problem
+  expect_problem(c.Post("/v1/meshes", std::string("\x01\x02garbage\xff\xfe", 11), "application/octet-stream"), 422, "not a mesh");
+  expect_problem(c.Post("/v1/meshes?format=obj", "v 0 0 0\nv 1 0 0\nf 1 2 7\n", "text/plain"), 422, "upload.obj:3");
+  expect_problem(c.Post("/v1/meshes", file_bytes(data_path("eight.off")), "application/octet-stream"), 422, "FACET_MAX_FACES");
+  expect_problem(c.Post("/v1/meshes?format=xyz", "v 0 0 0", "text/plain"), 400, "?format");
+  healthy();
+  // queue full: 429 with Retry-After (one running, two queued)
+  const json job = {{"type", "analyze"}, {"input", {{"mesh", mesh}}}};
+  int accepted = 0, refused = 0;
+  std::string retry_after;
+  for (int i = 0; i < 20 && refused == 0; ++i) {
+    auto r = c.Post("/v1/jobs", job.dump(), "application/json");
+    if (r->status == 202) ++accepted;
+    if (r->status == 429) {
+      ++refused;
+      retry_after = r->get_header_value("Retry-After");
+      expect_problem(r, 429, "FACET_MAX_QUEUED_JOBS");
+    }
+  }
+  EXPECT_EQ(refused, 1);
+  EXPECT_GE(accepted, 2);
+  EXPECT_FALSE(retry_after.empty());
+  EXPECT_GE(std::stoi(retry_after), 1);
+  healthy();
+  expect_problem(c.Get("/v1/jobs?status=sleeping"), 400);
+  expect_problem(c.Post("/v1/jobs?wait=abc", job.dump(), "application/json"), 400, "?wait");
+}
+
+TEST(Api, BearerTokens) {
+  http::ServerOptions o;
+  o.api_keys = {"s3cret", "other"};
+  TestServer s("auth", o);
+  auto& c = *s.client;
+  expect_problem(c.Get("/v1/jobs"), 401, "API key");
+  httplib::Headers wrong = {{"Authorization", "Bearer nope"}};
+  expect_problem(c.Get("/v1/jobs", wrong), 401);
+  httplib::Headers right = {{"Authorization", "Bearer other"}};
+  auto r = c.Get("/v1/jobs", right);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(c.Get("/healthz")->status, 200);  // health stays open for probes
+}
+
+TEST(Api, CorsWhenConfigured) {
+  http::ServerOptions o;
+  o.cors_origin = "https://example.org";
+  TestServer s("cors", o);
+  auto r = s.client->Get("/v1/job-types");
+  EXPECT_EQ(r->get_header_value("Access-Control-Allow-Origin"), "https://example.org");
+  auto pre = s.client->Options("/v1/jobs");
+  EXPECT_EQ(pre->status, 204);
+  EXPECT_NE(pre->get_header_value("Access-Control-Allow-Methods").find("POST"), std::string::npos);
+}
+
+TEST(Api, TwoHundredJobsFromSixteenThreads) {
+  http::ServerOptions o;
+  o.workers = 2;
+  TestServer s("concurrency", o);
+  const std::string mesh = upload(*s.client, io::write_mesh(testing::icosphere(2), io::Format::Ply), "?format=ply");
+  std::mutex mu;
+  std::vector<std::string> ids;
+  std::atomic<int> health_failures{0};
+  std::atomic<bool> done{false};
+  std::thread prober([&] {
+    httplib::Client c("127.0.0.1", s.port);
+    while (!done) {
+      auto h = c.Get("/healthz");
+      if (!h || h->status != 200) ++health_failures;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  std::vector<std::thread> clients;
+  for (int t = 0; t < 16; ++t)
+    clients.emplace_back([&, t] {
+      httplib::Client c("127.0.0.1", s.port);
+      for (int i = 0; i < 200 / 16 + (t < 200 % 16 ? 1 : 0); ++i) {
+        auto r = c.Post("/v1/jobs", json{{"type", t % 2 ? "analyze" : "convert"}, {"input", {{"mesh", mesh}}}}.dump(), "application/json");
+        if (r && r->status == 202) {
+          std::lock_guard lock(mu);
+          ids.push_back(json::parse(r->body)["id"]);
+        } else {
+          ADD_FAILURE() << "submit failed: " << (r ? std::to_string(r->status) + " " + r->body : httplib::to_string(r.error()));
+        }
+      }
+    });
+  for (auto& t : clients) t.join();
+  ASSERT_EQ(ids.size(), 200u);
+  EXPECT_EQ(std::set<std::string>(ids.begin(), ids.end()).size(), 200u);
+  for (const auto& id : ids) EXPECT_EQ(wait_for(*s.client, id, 120)["status"], "succeeded") << id;
+  done = true;
+  prober.join();
+  EXPECT_EQ(health_failures, 0);
+  auto list = s.client->Get("/v1/jobs?limit=1000");
+  EXPECT_EQ(body(list)["jobs"].size(), 200u);
+}
+
+// ---------- as a child process: SIGKILL and SIGTERM ----------
+
+int free_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+pid_t start_child(const std::string& data, int port, const std::vector<std::string>& extra = {}) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<std::string> args = {FACET_EXE, "serve", "--port", std::to_string(port), "--data", data, "--workers", "1", "--quiet-log"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const int null = ::open("/dev/null", O_WRONLY);
+    dup2(null, 2);
+    execv(FACET_EXE, argv.data());
+    _exit(127);
+  }
+  httplib::Client c("127.0.0.1", port);
+  c.set_connection_timeout(1);
+  for (int i = 0; i < 1000; ++i) {
+    int status = 0;
+    if (::waitpid(pid, &status, WNOHANG) == pid) {
+      ADD_FAILURE() << "the server exited at start with status " << status;
+      return -1;
+    }
+    auto h = c.Get("/healthz");
+    if (h && h->status == 200) return pid;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ADD_FAILURE() << "server did not start";
+  return pid;
+}
+
+TEST(Api, SurvivesSigkillMidJob) {
+  const std::string data = fresh_dir("durability");
+  const int port = free_port();
+  pid_t pid = start_child(data, port);
+  ASSERT_GT(pid, 0);
+  httplib::Client c("127.0.0.1", port);
+  c.set_read_timeout(60);
+  c.set_connection_timeout(5);
+  const std::string small = upload(c, file_bytes(data_path("spot_triangulated.obj")));
+  const json first = submit(c, {{"type", "analyze"}, {"input", {{"mesh", small}}}}, "?wait=30");
+  ASSERT_EQ(first["status"], "succeeded");
+  const std::string result_before = c.Get(("/v1/jobs/" + first["id"].get<std::string>() + "/result").c_str())->body;
+  const std::string mesh_before = c.Get(("/v1/meshes/" + small + "/file?format=obj").c_str())->body;
+  const std::string big = upload(c, big_mesh(), "?format=ply");
+  const json slow = submit(c, {{"type", "analyze"}, {"input", {{"mesh", big}}}});
+  for (int i = 0; i < 500; ++i) {
+    if (body(c.Get(("/v1/jobs/" + slow["id"].get<std::string>()).c_str()))["status"] == "running") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, nullptr, 0);
+  pid = start_child(data, port);
+  const json after = wait_for(c, slow["id"], 60);
+  EXPECT_EQ(after["status"], "succeeded") << after.dump();
+  EXPECT_EQ(c.Get(("/v1/jobs/" + first["id"].get<std::string>() + "/result").c_str())->body, result_before);
+  EXPECT_EQ(c.Get(("/v1/meshes/" + small + "/file?format=obj").c_str())->body, mesh_before);
+  EXPECT_EQ(body(c.Get(("/v1/jobs/" + first["id"].get<std::string>()).c_str()))["status"], "succeeded");
+  ::kill(pid, SIGTERM);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  for (const auto& e : fs::directory_iterator(fs::path(data) / "tmp")) ADD_FAILURE() << "left behind: " << e.path();
+}
+
+TEST(Api, SigtermRequeuesRunningJobs) {
+  const std::string data = fresh_dir("sigterm");
+  const int port = free_port();
+  pid_t pid = start_child(data, port, {"--grace", "0"});
+  ASSERT_GT(pid, 0);
+  httplib::Client c("127.0.0.1", port);
+  c.set_read_timeout(60);
+  c.set_connection_timeout(5);
+  const std::string big = upload(c, big_mesh(), "?format=ply");
+  const json slow = submit(c, {{"type", "analyze"}, {"input", {{"mesh", big}}}});
+  for (int i = 0; i < 500; ++i) {
+    if (body(c.Get(("/v1/jobs/" + slow["id"].get<std::string>()).c_str()))["status"] == "running") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ::kill(pid, SIGTERM);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  pid = start_child(data, port);
+  EXPECT_EQ(wait_for(c, slow["id"], 60)["status"], "succeeded");
+  ::kill(pid, SIGTERM);
+  ::waitpid(pid, nullptr, 0);
+}
+
+}  // namespace
+}  // namespace facet

@@ -1,0 +1,113 @@
+// Validates real responses of every route of a running `facet serve` against
+// proto/openapi.json (OpenAPI 3.1 schemas are JSON Schema 2020-12; ajv checks them).
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import { mkdtempSync, readFileSync, readdirSync, rmSync } from 'node:fs';
+import { createServer } from 'node:net';
+import { tmpdir } from 'node:os';
+import { join, dirname } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import Ajv2020 from 'ajv/dist/2020.js';
+import addFormats from 'ajv-formats';
+
+const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
+const exe = process.env.FACET_EXE ?? join(root, 'build', 'facet');
+const openapi = JSON.parse(readFileSync(join(root, 'proto', 'openapi.json'), 'utf8'));
+const base = 'https://facet.invalid/';
+
+const ajv = new Ajv2020({ strict: false, allErrors: true });
+addFormats(ajv);
+for (const f of readdirSync(join(root, 'proto', 'schemas'))) {
+  ajv.addSchema({ ...JSON.parse(readFileSync(join(root, 'proto', 'schemas', f), 'utf8')), $id: base + 'schemas/' + f });
+}
+ajv.addSchema({ $id: base + 'openapi.json', components: openapi.components });
+
+function responseSchema(path, method, status, type) {
+  const op = openapi.paths[path]?.[method];
+  assert.ok(op, `${method} ${path} is in the contract`);
+  const r = op.responses[String(status)];
+  assert.ok(r, `${method} ${path} documents status ${status}`);
+  if (!r.content) return null;
+  const media = r.content[type.split(';')[0]];
+  assert.ok(media, `${method} ${path} ${status} documents ${type}`);
+  return media.schema;
+}
+
+const seen = new Set();
+let checks = 0;
+async function check(path, method, url, init = {}) {
+  const res = await fetch(server + url, { method: method.toUpperCase(), ...init });
+  const type = res.headers.get('content-type') ?? '';
+  const schema = responseSchema(path, method, res.status, type);
+  seen.add(`${method} ${path}`);
+  const text = await res.text();
+  if (schema && (type.includes('json'))) {
+    const body = JSON.parse(text);
+    // Resolve component refs through the registered document.
+    const s = JSON.parse(JSON.stringify(schema).replaceAll('"#/components/', `"${base}openapi.json#/components/`));
+    const ok = ajv.validate({ $id: base + `check/${++checks}`, ...s }, body);
+    assert.ok(ok, `${method} ${url} ${res.status}: ${ajv.errorsText()}\n${text.slice(0, 400)}`);
+    return { res, body };
+  }
+  return { res, text };
+}
+
+let proc, server, data;
+before(async () => {
+  const port = await new Promise((resolve) => {
+    const s = createServer().listen(0, '127.0.0.1', () => { const p = s.address().port; s.close(() => resolve(p)); });
+  });
+  data = mkdtempSync(join(tmpdir(), 'facet-openapi-'));
+  proc = spawn(exe, ['serve', '--port', String(port), '--data', data, '--quiet-log', '--workers', '2', '--proto', join(root, 'proto')], { stdio: 'ignore' });
+  server = `http://127.0.0.1:${port}`;
+  for (let i = 0; i < 300; i++) {
+    try { if ((await fetch(server + '/healthz')).ok) return; } catch {}
+    await new Promise((r) => setTimeout(r, 20));
+  }
+  throw new Error('server did not start');
+});
+after(() => { proc?.kill('SIGTERM'); rmSync(data, { recursive: true, force: true }); });
+
+test('every route answers as the contract says', async () => {
+  await check('/healthz', 'get', '/healthz');
+  const m = await check('/metrics', 'get', '/metrics');
+  assert.match(m.text, /facet_queue_depth/);
+  await check('/openapi.json', 'get', '/openapi.json');
+  const types = await check('/v1/job-types', 'get', '/v1/job-types');
+  assert.ok(types.body.some((t) => t.name === 'analyze'));
+
+  const mesh = readFileSync(join(root, 'tests', 'data', 'spot_control_mesh.obj'));
+  const up = await check('/v1/meshes', 'post', '/v1/meshes', { body: mesh, headers: { 'content-type': 'model/obj' } });
+  assert.equal(up.res.status, 201);
+  const id = up.body.id;
+  await check('/v1/meshes', 'post', '/v1/meshes', { body: 'garbage\x01\x02', headers: { 'content-type': 'application/octet-stream' } });
+  await check('/v1/meshes/{id}', 'get', `/v1/meshes/${id}`);
+  await check('/v1/meshes/{id}', 'get', '/v1/meshes/m-missing');
+  const file = await check('/v1/meshes/{id}/file', 'get', `/v1/meshes/${id}/file`);
+  assert.equal(file.res.headers.get('content-type'), 'model/gltf-binary');
+
+  const job = { type: 'analyze', input: { mesh: id }, params: { color_by: 'mean' } };
+  const queued = await check('/v1/jobs', 'post', '/v1/jobs', { body: JSON.stringify(job), headers: { 'content-type': 'application/json' } });
+  assert.equal(queued.res.status, 202);
+  const done = await check('/v1/jobs', 'post', '/v1/jobs?wait=30', { body: JSON.stringify(job), headers: { 'content-type': 'application/json' } });
+  assert.equal(done.res.status, 200);
+  assert.equal(done.body.status, 'succeeded');
+  await check('/v1/jobs', 'post', '/v1/jobs', { body: '{"type": "analyze", "params": {"curvature": 1}}', headers: { 'content-type': 'application/json' } });
+  await check('/v1/jobs', 'post', '/v1/jobs', { body: '{nope', headers: { 'content-type': 'application/json' } });
+  await check('/v1/jobs', 'get', '/v1/jobs?limit=10');
+  await check('/v1/jobs', 'get', '/v1/jobs?status=bogus');
+  await check('/v1/jobs/{id}', 'get', `/v1/jobs/${done.body.id}`);
+  await check('/v1/jobs/{id}', 'get', '/v1/jobs/j-missing');
+  const ev = await check('/v1/jobs/{id}/events', 'get', `/v1/jobs/${done.body.id}/events`);
+  assert.match(ev.text, /event: status/);
+  const result = await check('/v1/jobs/{id}/result', 'get', `/v1/jobs/${done.body.id}/result`);
+  assert.equal(result.res.status, 200);
+  await check('/v1/jobs/{id}', 'delete', `/v1/jobs/${done.body.id}`);  // 409: already ended
+  await check('/v1/meshes/{id}', 'delete', `/v1/meshes/${id}`);
+  await check('/v1/meshes/{id}', 'delete', `/v1/meshes/${id}`);  // 404 now
+
+  for (const [path, ops] of Object.entries(openapi.paths))
+    for (const method of Object.keys(ops).filter((k) => k !== 'parameters'))
+      if (path !== '/') assert.ok(seen.has(`${method} ${path}`), `exercised ${method} ${path}`);
+});
