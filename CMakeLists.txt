@@ -46,6 +46,8 @@ add_library(facet_core STATIC
   core/analysis/topology.cpp
   core/analysis/curvature.cpp
   core/analysis/analyze.cpp
+  core/analysis/distance.cpp
+  core/remesh/decimate.cpp
 )
 target_link_libraries(facet_core PUBLIC Eigen3::Eigen)
 
@@ -76,6 +78,7 @@ add_library(facet_jobs STATIC
   server/jobs/mesh_stats.cpp
   server/jobs/analyze_job.cpp
   server/jobs/convert_job.cpp
+  server/jobs/decimate_job.cpp
 )
 target_link_libraries(facet_jobs PUBLIC facet_core facet_io nlohmann_json::nlohmann_json)
 target_compile_definitions(facet_jobs PUBLIC FACET_VERSION="${PROJECT_VERSION}")

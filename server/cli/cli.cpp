@@ -1,5 +1,6 @@
 #include "server/cli/cli.h"
 
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -32,6 +33,9 @@ const char* kUsage =
     "  facet info    MESH [--json]                analyze a mesh: counts, topology, curvature\n"
     "  facet convert IN OUT [--no-draco] [--no-normals] [--position-bits N]\n"
     "                                             re-encode; the format follows OUT's extension\n"
+    "  facet decimate IN OUT (--ratio R | --faces N | --max-error E) [--preserve-boundary]\n"
+    "                [--placement optimal|midpoint|endpoint]\n"
+    "                                             quadric error metric edge collapse\n"
     "  facet job-types [--json]                   list job types and their parameter schemas\n"
     "  facet version\n"
     "\n"
@@ -54,8 +58,9 @@ std::string iso_now() {
 struct Args {
   std::vector<std::string> positional;
   std::string out;
-  bool json = false, quiet = false, no_draco = false, no_normals = false;
+  bool json = false, quiet = false, no_draco = false, no_normals = false, preserve_boundary = false;
   std::optional<int> position_bits;
+  jobs::json params = jobs::json::object();  // job parameters given as flags (decimate)
 };
 
 Args parse_args(int argc, char** argv, int first) {
@@ -71,6 +76,22 @@ Args parse_args(int argc, char** argv, int first) {
     else if (s == "--quiet" || s == "-q") a.quiet = true;
     else if (s == "--no-draco") a.no_draco = true;
     else if (s == "--no-normals") a.no_normals = true;
+    else if (s == "--preserve-boundary") a.params["preserve_boundary"] = true;
+    else if (s == "--placement") a.params["placement"] = value();
+    else if (s == "--ratio" || s == "--faces" || s == "--max-error") {
+      const std::string v = value();
+      const char* key = s == "--ratio" ? "target_ratio" : s == "--faces" ? "target_faces" : "max_error";
+      try {
+        std::size_t used = 0;
+        const double d = std::stod(v, &used);
+        if (used != v.size()) throw std::invalid_argument(v);
+        if (s == "--faces") a.params[key] = static_cast<long long>(d);
+        else a.params[key] = d;
+        if (s == "--faces" && d != std::floor(d)) throw std::invalid_argument(v);
+      } catch (const std::exception&) {
+        throw UsageError(s + " needs a number, got '" + v + "'");
+      }
+    }
     else if (s == "--position-bits") {
       const std::string v = value();
       try {
@@ -198,6 +219,14 @@ int cmd_convert(Args a) {
                  false);
 }
 
+int cmd_decimate(Args a) {
+  if (a.positional.size() != 2) throw UsageError("decimate needs IN and OUT");
+  if (!a.params.contains("target_ratio") && !a.params.contains("target_faces") && !a.params.contains("max_error"))
+    throw UsageError("decimate needs --ratio R, --faces N or --max-error E");
+  a.out = a.positional[1];
+  return execute({{"type", "decimate"}, {"input", {{"mesh", a.positional[0]}}}, {"params", a.params}}, "decimate", ".", a, false);
+}
+
 int cmd_job_types(const Args& a) {
   const auto& types = jobs::JobRegistry::builtin().types();
   if (a.json) {
@@ -209,7 +238,8 @@ int cmd_job_types(const Args& a) {
   for (const auto& t : types) {
     std::printf("%-10s %s\n", t.name.c_str(), t.summary.c_str());
     for (auto it = t.schema["properties"].begin(); it != t.schema["properties"].end(); ++it)
-      std::printf("    %-16s default %-8s %s\n", it.key().c_str(), it.value()["default"].dump().c_str(),
+      std::printf("    %-18s default %-9s %s\n", it.key().c_str(),
+                  it.value().contains("default") ? it.value()["default"].dump().c_str() : "(none)",
                   it.value()["description"].get<std::string>().c_str());
   }
   return 0;
@@ -237,6 +267,7 @@ int main(int argc, char** argv) {
     if (cmd == "run") return cmd_run(a);
     if (cmd == "info") return cmd_info(a);
     if (cmd == "convert") return cmd_convert(a);
+    if (cmd == "decimate") return cmd_decimate(a);
     if (cmd == "job-types") return cmd_job_types(a);
     throw UsageError("unknown command '" + cmd + "' (try facet --help)");
   } catch (const Cancelled&) {

@@ -15,6 +15,7 @@ const JobRegistry& JobRegistry::builtin() {
     JobRegistry r;
     register_analyze_job(r);
     register_convert_job(r);
+    register_decimate_job(r);
     return r;
   }();
   return registry;
@@ -56,6 +57,11 @@ JobSpec parse_job(const json& doc, const JobRegistry& registry) {
   const json params = doc.value("params", json::object());
   auto perr = validate(spec.type->schema, params, "/params");
   errors.insert(errors.end(), perr.begin(), perr.end());
+  if (errors.empty() && spec.type->check)
+    for (ParamError e : spec.type->check(params)) {
+      e.pointer = "/params" + e.pointer;
+      errors.push_back(e);
+    }
   if (!errors.empty()) throw ParamErrors(errors);
   spec.params = apply_defaults(spec.type->schema, params);
   return spec;

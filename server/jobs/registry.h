@@ -31,6 +31,9 @@ struct JobType {
   //! Runs the job on a const input (null when the type needs none) with params that were
   //! validated and completed with defaults.
   std::function<JobResult(const Mesh* input, const json& params, Progress& progress)> run;
+  //! Checks across parameters that a JSON Schema does not express (e.g. "one of"); errors
+  //! name the fields with pointers relative to params ("/target_ratio"). Optional.
+  std::function<std::vector<ParamError>(const json& params)> check = nullptr;
 };
 
 class JobRegistry {
@@ -61,5 +64,6 @@ json mesh_stats(const Mesh& mesh);
 // Registration of the built-in types (one line each in registry.cpp).
 void register_analyze_job(JobRegistry& registry);
 void register_convert_job(JobRegistry& registry);
+void register_decimate_job(JobRegistry& registry);
 
 }  // namespace facet::jobs

@@ -16,6 +16,14 @@ json int_param(long long def, long long min, long long max, const std::string& d
 json number_param(double def, double min, double max, const std::string& description) {
   return {{"type", "number"}, {"default", def}, {"minimum", min}, {"maximum", max}, {"description", description}};
 }
+json optional_int_param(long long min, long long max, const std::string& description) {
+  return {{"type", "integer"}, {"minimum", min}, {"maximum", max}, {"description", description}};
+}
+json optional_number_param(double min, double max, const std::string& description, bool exclusive_min) {
+  json j = {{"type", "number"}, {"maximum", max}, {"description", description}};
+  j[exclusive_min ? "exclusiveMinimum" : "minimum"] = min;
+  return j;
+}
 json params_schema(const std::string& title, const std::string& description, json properties) {
   return {{"$schema", "https://json-schema.org/draft/2020-12/schema"},
           {"title", title},

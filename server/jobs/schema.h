@@ -18,6 +18,9 @@ json enum_param(const std::vector<std::string>& values, const std::string& def, 
 json bool_param(bool def, const std::string& description);
 json int_param(long long def, long long min, long long max, const std::string& description);
 json number_param(double def, double min, double max, const std::string& description);
+//! Parameters without a default: absent unless given.
+json optional_int_param(long long min, long long max, const std::string& description);
+json optional_number_param(double min, double max, const std::string& description, bool exclusive_min = false);
 //! The schema of a job type's params: an object with these properties and nothing else.
 json params_schema(const std::string& title, const std::string& description, json properties);
 

@@ -216,6 +216,24 @@ TEST(Api, AnalyzeConvertEventsResultChainAndList) {
   expect_problem(s.client->Get(("/v1/meshes/" + mesh).c_str()), 404);
 }
 
+TEST(Api, DecimateJob) {
+  TestServer s("decimate");
+  const std::string mesh = upload(*s.client, file_bytes(data_path("fandisk.obj")));
+  auto bad = s.client->Post("/v1/jobs", json{{"type", "decimate"}, {"input", {{"mesh", mesh}}}}.dump(), "application/json");
+  expect_problem(bad, 400, "at least one of target_ratio");
+  EXPECT_EQ(body(bad)["errors"][0]["pointer"], "/params");
+  expect_problem(s.client->Post("/v1/jobs", json{{"type", "decimate"}, {"input", {{"mesh", mesh}}}, {"params", {{"target_ratio", 0}}}}.dump(), "application/json"),
+                 400, "/params/target_ratio");
+  const json done = submit(*s.client, {{"type", "decimate"}, {"input", {{"mesh", mesh}}}, {"params", {{"target_ratio", 0.1}}}}, "?wait=60");
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  const json& rep = done["result"]["report"];
+  EXPECT_EQ(rep["faces_in"], 12946);
+  EXPECT_NEAR(rep["faces_out"].get<double>(), 1295, 13);
+  EXPECT_LT(rep["hausdorff_relative"].get<double>(), 0.01);
+  const Mesh out = io::read_mesh(s.client->Get(("/v1/jobs/" + done["id"].get<std::string>() + "/result").c_str())->body, io::Format::Glb, "d.glb");
+  EXPECT_EQ(out.num_faces(), rep["faces_out"].get<std::size_t>());
+}
+
 TEST(Api, CancelQueuedAndRunningJobs) {
   http::ServerOptions o;
   o.workers = 1;

@@ -135,6 +135,23 @@ TEST(Cli, BadInputExitsTwoWithOneLineAndWritesNothing) {
   (void)good_ply;
 }
 
+TEST(Cli, Decimate) {
+  const std::string out = output_path("bunny_10.glb");
+  const CliRun r = run("decimate " + data_path("stanford-bunny.obj") + " " + out + " --ratio 0.1 --json --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json rep = json::parse(r.out)["result"]["report"];
+  EXPECT_NEAR(rep["faces_out"].get<double>(), 6945, 70);
+  const CliRun info = run("info " + out + " --json");
+  ASSERT_EQ(info.status, 0);
+  EXPECT_EQ(json::parse(info.out)["result"]["report"]["faces"], rep["faces_out"]);
+  const CliRun faces = run("decimate " + data_path("kitten.off") + " " + output_path("kitten_500.obj") + " --faces 500 --preserve-boundary --json");
+  ASSERT_EQ(faces.status, 0) << faces.err;
+  EXPECT_LE(json::parse(faces.out)["result"]["report"]["faces_out"].get<int>(), 500);
+  expect_bad(run("decimate " + data_path("kitten.off") + " " + output_path("k.glb")), "--ratio");
+  expect_bad(run("decimate " + data_path("kitten.off") + " " + output_path("k.glb") + " --ratio 2"), "/params/target_ratio");
+  expect_bad(run("decimate " + data_path("kitten.off") + " " + output_path("k.glb") + " --faces x"), "--faces needs a number");
+}
+
 TEST(Cli, UsageAndJobErrors) {
   expect_bad(run("frobnicate"), "unknown command");
   expect_bad(run("info"), "info needs");

@@ -1,0 +1,150 @@
+#include "core/analysis/distance.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/mesh/mesh_ops.h"
+
+namespace facet {
+
+Vec3d closest_point_on_triangle(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
+  const Vec3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Vec3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
+  const Vec3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+  const double denom = va + vb + vc;
+  if (!(std::abs(denom) > 0)) return a;  // degenerate triangle
+  const double v = vb / denom, w = vc / denom;
+  return a + ab * v + ac * w;
+}
+
+SurfaceDistance::SurfaceDistance(const Mesh& mesh) {
+  BoundingBox box;
+  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+    auto c = mesh.face(f);
+    for (std::size_t i = 1; i + 1 < c.size(); ++i) {
+      tris_.push_back({mesh.positions[c[0]].cast<double>(), mesh.positions[c[i]].cast<double>(), mesh.positions[c[i + 1]].cast<double>()});
+      for (const Vec3d& q : tris_.back()) box.add(q);
+    }
+  }
+  if (tris_.empty()) return;
+  const Vec3d ext = box.diagonal().cwiseMax(1e-12);
+  // About two triangles per cell along the surface.
+  double area = 0;
+  for (const auto& t : tris_) area += 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).norm();
+  cell_ = std::max(std::sqrt(std::max(area, 1e-300) / double(tris_.size())) * 1.5, ext.maxCoeff() / 256.0);
+  origin_ = box.min;
+  for (int k = 0; k < 3; ++k) dims_[k] = std::max(1, std::min(1024, static_cast<int>(std::ceil(ext[k] / cell_)) + 1));
+  const std::size_t cells = std::size_t(dims_[0]) * dims_[1] * dims_[2];
+  std::vector<std::uint32_t> count(cells + 1, 0);
+  auto cell_range = [&](const std::array<Vec3d, 3>& t, std::array<int, 3>& lo, std::array<int, 3>& hi) {
+    for (int k = 0; k < 3; ++k) {
+      const double mn = std::min({t[0][k], t[1][k], t[2][k]}), mx = std::max({t[0][k], t[1][k], t[2][k]});
+      lo[k] = std::clamp(static_cast<int>((mn - origin_[k]) / cell_), 0, dims_[k] - 1);
+      hi[k] = std::clamp(static_cast<int>((mx - origin_[k]) / cell_), 0, dims_[k] - 1);
+    }
+  };
+  auto index = [&](int x, int y, int z) { return (std::size_t(z) * dims_[1] + y) * dims_[0] + x; };
+  std::array<int, 3> lo, hi;
+  for (const auto& t : tris_) {
+    cell_range(t, lo, hi);
+    for (int z = lo[2]; z <= hi[2]; ++z)
+      for (int y = lo[1]; y <= hi[1]; ++y)
+        for (int x = lo[0]; x <= hi[0]; ++x) ++count[index(x, y, z) + 1];
+  }
+  for (std::size_t i = 0; i < cells; ++i) count[i + 1] += count[i];
+  cell_start_ = count;
+  cell_tris_.resize(count.back());
+  for (std::uint32_t i = 0; i < tris_.size(); ++i) {
+    cell_range(tris_[i], lo, hi);
+    for (int z = lo[2]; z <= hi[2]; ++z)
+      for (int y = lo[1]; y <= hi[1]; ++y)
+        for (int x = lo[0]; x <= hi[0]; ++x) cell_tris_[count[index(x, y, z)]++] = i;
+  }
+}
+
+double SurfaceDistance::distance(const Vec3d& p) const {
+  if (tris_.empty()) return std::numeric_limits<double>::infinity();
+  if (stamp_.size() != tris_.size() || ++query_ == 0) {
+    stamp_.assign(tris_.size(), 0);
+    query_ = 1;
+  }
+  std::array<int, 3> c;
+  for (int k = 0; k < 3; ++k) c[k] = std::clamp(static_cast<int>((p[k] - origin_[k]) / cell_), 0, dims_[k] - 1);
+  // Distance from p to the grid box, so shells are counted from where p enters the grid.
+  double outside = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double lo = origin_[k], hi = origin_[k] + dims_[k] * cell_;
+    if (p[k] < lo) outside += (lo - p[k]) * (lo - p[k]);
+    if (p[k] > hi) outside += (p[k] - hi) * (p[k] - hi);
+  }
+  outside = std::sqrt(outside);
+  double best = std::numeric_limits<double>::infinity();
+  const int max_r = std::max({dims_[0], dims_[1], dims_[2]});
+  for (int r = 0; r <= max_r; ++r) {
+    // A triangle met only in shells r and beyond is at least (r - 1) cells away from p (and
+    // at least as far as the grid box when p is outside it).
+    if (best <= std::max(outside, (r - 1) * cell_)) break;
+    for (int z = c[2] - r; z <= c[2] + r; ++z)
+      for (int y = c[1] - r; y <= c[1] + r; ++y)
+        for (int x = c[0] - r; x <= c[0] + r; ++x) {
+          if (std::max({std::abs(x - c[0]), std::abs(y - c[1]), std::abs(z - c[2])}) != r) continue;  // the shell only
+          if (x < 0 || y < 0 || z < 0 || x >= dims_[0] || y >= dims_[1] || z >= dims_[2]) continue;
+          const std::size_t i = (std::size_t(z) * dims_[1] + y) * dims_[0] + x;
+          for (std::uint32_t k = cell_start_[i]; k < cell_start_[i + 1]; ++k) {
+            const std::uint32_t ti = cell_tris_[k];
+            if (stamp_[ti] == query_) continue;  // met in another cell already
+            stamp_[ti] = query_;
+            const auto& t = tris_[ti];
+            best = std::min(best, (closest_point_on_triangle(p, t[0], t[1], t[2]) - p).norm());
+          }
+        }
+  }
+  return best;
+}
+
+SurfaceDeviation surface_deviation(const Mesh& a, const Mesh& b, bool dense) {
+  SurfaceDeviation d;
+  double sum = 0;
+  std::size_t n = 0;
+  auto one_way = [&](const Mesh& from, const SurfaceDistance& to) {
+    auto sample = [&](const Vec3d& p) {
+      const double x = to.distance(p);
+      d.hausdorff = std::max(d.hausdorff, x);
+      sum += x * x;
+      ++n;
+    };
+    std::vector<bool> used(from.num_vertices(), false);
+    for (Index v : from.corners) used[v] = true;
+    for (std::size_t v = 0; v < from.num_vertices(); ++v)
+      if (used[v]) sample(from.positions[v].cast<double>());
+    for (std::size_t f = 0; dense && f < from.num_faces(); ++f) {
+      auto c = from.face(f);
+      Vec3d centroid = Vec3d::Zero();
+      for (std::size_t i = 0; i < c.size(); ++i) {
+        const Vec3d p = from.positions[c[i]].cast<double>(), q = from.positions[c[(i + 1) % c.size()]].cast<double>();
+        centroid += p;
+        if (c[i] < c[(i + 1) % c.size()]) sample(0.5 * (p + q));  // each interior edge once
+      }
+      sample(centroid / double(c.size()));
+    }
+  };
+  one_way(a, SurfaceDistance(b));
+  one_way(b, SurfaceDistance(a));
+  d.rms = n ? std::sqrt(sum / double(n)) : 0;
+  return d;
+}
+
+}  // namespace facet

@@ -1,0 +1,477 @@
+// Quadric error metric edge collapse: Garland and Heckbert 1997, "Surface Simplification
+// Using Quadric Error Metrics"; constraint planes at boundaries as in their §6.
+#include "core/remesh/decimate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <queue>
+
+#include "core/mesh/errors.h"
+#include "core/mesh/halfedge_mesh.h"
+#include "core/mesh/mesh_ops.h"
+
+namespace facet {
+
+namespace {
+
+// Symmetric 4×4 quadric, upper triangle: xx xy xz xw yy yz yw zz zw ww.
+struct Quadric {
+  double q[10] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+  static Quadric plane(const Vec3d& n, double d, double w) {
+    Quadric r;
+    const double a = n.x(), b = n.y(), c = n.z();
+    r.q[0] = w * a * a; r.q[1] = w * a * b; r.q[2] = w * a * c; r.q[3] = w * a * d;
+    r.q[4] = w * b * b; r.q[5] = w * b * c; r.q[6] = w * b * d;
+    r.q[7] = w * c * c; r.q[8] = w * c * d; r.q[9] = w * d * d;
+    return r;
+  }
+  Quadric& operator+=(const Quadric& o) {
+    for (int i = 0; i < 10; ++i) q[i] += o.q[i];
+    return *this;
+  }
+  friend Quadric operator+(Quadric a, const Quadric& b) { return a += b; }
+  double eval(const Vec3d& p) const {
+    const double x = p.x(), y = p.y(), z = p.z();
+    return q[0] * x * x + 2 * q[1] * x * y + 2 * q[2] * x * z + 2 * q[3] * x + q[4] * y * y + 2 * q[5] * y * z +
+           2 * q[6] * y + q[7] * z * z + 2 * q[8] * z + q[9];
+  }
+  // Minimiser of the quadric when the 3×3 part is well conditioned.
+  std::optional<Vec3d> minimiser() const {
+    Eigen::Matrix3d A;
+    A << q[0], q[1], q[2], q[1], q[4], q[5], q[2], q[5], q[7];
+    const double det = A.determinant();
+    const double scale = A.diagonal().cwiseAbs().maxCoeff();
+    if (!(std::abs(det) > 1e-10 * scale * scale * scale) || scale == 0) return std::nullopt;
+    const Vec3d x = A.inverse() * Vec3d(-q[3], -q[6], -q[8]);
+    if (!x.allFinite()) return std::nullopt;
+    return x;
+  }
+};
+
+struct Candidate {
+  double cost;
+  Index u, v;
+  std::uint32_t vu, vv;
+  bool operator<(const Candidate& o) const { return cost > o.cost; }  // min-heap
+};
+
+class Decimator {
+ public:
+  Decimator(const Mesh& input, const DecimateOptions& o) : opt_(o) {
+    tri_mesh_ = triangulate(input);
+    RepairReport repair;
+    const HalfedgeMesh hm = HalfedgeMesh::build(tri_mesh_, &repair);
+    const std::size_t V = hm.num_vertices(), F = hm.num_faces();
+    P_.resize(V);
+    for (Index v = 0; v < V; ++v) P_[v] = hm.position(v).cast<double>();
+    tri_.resize(F);
+    alive_.assign(F, 1);
+    alive_faces_ = F;
+    boundary_.assign(V, 0);
+    locked_.assign(V, 0);
+    for (Index v = 0; v < V; ++v) boundary_[v] = hm.is_boundary_vertex(v);
+    has_tex_ = !tri_mesh_.texcoords.empty();
+    has_col_ = !tri_mesh_.colors.empty();
+    if (has_tex_) tex_.resize(3 * F);
+    if (has_col_) col_.resize(3 * F);
+    tex_values_ = tri_mesh_.texcoords.values;
+    col_values_ = tri_mesh_.colors.values;
+    for (Index f = 0; f < F; ++f) {
+      const Index input_face = hm.face_origin(f);
+      for (int k = 0; k < 3; ++k) {
+        const Index h = hm.face_halfedge(f) + k;
+        tri_[f][k] = hm.from(h);
+        const Index ic = tri_mesh_.face_offsets[input_face] + k;
+        const Index iv = tri_mesh_.corners[ic];
+        if (has_tex_) tex_[3 * f + k] = tri_mesh_.texcoords.per_corner() ? tri_mesh_.texcoords.indices[ic] : iv;
+        if (has_col_) col_[3 * f + k] = tri_mesh_.colors.per_corner() ? tri_mesh_.colors.indices[ic] : iv;
+      }
+    }
+    // Plane quadrics, and constraint planes along the boundary.
+    Q_.assign(V, Quadric{});
+    std::vector<Vec3d> fn(F, Vec3d::Zero());
+    for (Index f = 0; f < F; ++f) {
+      const Vec3d& a = P_[tri_[f][0]];
+      Vec3d n = (P_[tri_[f][1]] - a).cross(P_[tri_[f][2]] - a);
+      const double len = n.norm();
+      if (!(len > 0)) continue;
+      n /= len;
+      fn[f] = n;
+      const Quadric q = Quadric::plane(n, -n.dot(a), 1.0);
+      for (Index v : tri_[f]) Q_[v] += q;
+    }
+    for (Index b = static_cast<Index>(hm.num_corners()); b < hm.num_halfedges(); ++b) {
+      const Index t = hm.twin(b);
+      const Index f = hm.face(t);
+      const Vec3d p = P_[hm.from(t)], e = P_[hm.to(t)] - p;
+      Vec3d m = e.cross(fn[f]);
+      if (!(m.norm() > 0)) continue;
+      m.normalize();
+      const Quadric q = Quadric::plane(m, -m.dot(p), opt_.boundary_weight);
+      Q_[hm.from(t)] += q;
+      Q_[hm.to(t)] += q;
+    }
+    // Seams: vertices whose corners carry different attribute values stay where they are.
+    seam_.assign(V, 0);
+    ref_tex_.assign(V, kInvalidIndex);
+    ref_col_.assign(V, kInvalidIndex);
+    for (Index f = 0; f < F; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const Index v = tri_[f][k];
+        if (has_tex_) {
+          if (ref_tex_[v] == kInvalidIndex) ref_tex_[v] = tex_[3 * f + k];
+          else if (ref_tex_[v] != tex_[3 * f + k]) seam_[v] = 1;
+        }
+        if (has_col_) {
+          if (ref_col_[v] == kInvalidIndex) ref_col_[v] = col_[3 * f + k];
+          else if (ref_col_[v] != col_[3 * f + k]) seam_[v] = 1;
+        }
+      }
+    for (Index v = 0; v < V; ++v) locked_[v] = seam_[v] || (opt_.preserve_boundary && boundary_[v]);
+    vf_.resize(V);
+    for (Index f = 0; f < F; ++f)
+      for (Index v : tri_[f]) vf_[v].push_back(f);
+    version_.assign(V, 0);
+    for (Index h = 0; h < hm.num_halfedges(); ++h)
+      if (hm.from(h) < hm.to(h)) push(hm.from(h), hm.to(h));
+  }
+
+  DecimateResult run(Progress& progress) {
+    const std::size_t faces_in = alive_faces_;
+    std::size_t target = 0;
+    if (opt_.target_faces) target = *opt_.target_faces;
+    if (opt_.target_ratio) target = std::max(target, static_cast<std::size_t>(std::llround(*opt_.target_ratio * double(faces_in))));
+    if (!opt_.target_faces && !opt_.target_ratio) target = 0;  // max_error alone
+    const double max_cost = opt_.max_error ? (*opt_.max_error) * (*opt_.max_error) : INFINITY;
+    const std::size_t planned = faces_in > target ? (faces_in - target) / 2 + 1 : 1;
+    std::size_t collapses = 0, next_report = 0;
+    double err_sum = 0, err_max = 0;
+    while (alive_faces_ > target && !heap_.empty()) {
+      const Candidate c = heap_.top();
+      heap_.pop();
+      if (c.vu != version_[c.u] || c.vv != version_[c.v]) continue;  // stale
+      if (c.cost > max_cost) break;
+      Index keep, gone;
+      Vec3d pos;
+      double cost;
+      if (!target_of(c.u, c.v, keep, gone, pos, cost)) continue;
+      if (!valid(gone, keep, pos)) continue;
+      collapse(gone, keep, pos);
+      ++collapses;
+      const double e = std::sqrt(std::max(0.0, cost));
+      err_sum += e;
+      err_max = std::max(err_max, e);
+      if (collapses >= next_report) {
+        progress.update("collapse", std::min(1.0, double(collapses) / double(planned)));
+        next_report = collapses + std::max<std::size_t>(1, planned / 100);
+      }
+    }
+    progress.update("collapse", 1.0);
+    DecimateResult r;
+    r.mesh = output();
+    r.report.faces_in = faces_in;
+    r.report.faces_out = r.mesh.num_faces();
+    r.report.vertices_out = r.mesh.num_vertices();
+    r.report.collapses = collapses;
+    r.report.max_error = err_max;
+    r.report.mean_error = collapses ? err_sum / double(collapses) : 0;
+    r.report.reached_target = (opt_.target_faces || opt_.target_ratio) ? alive_faces_ <= target : true;
+    return r;
+  }
+
+ private:
+  // Where the edge (u, v) collapses to and at what cost; which end stays.
+  bool target_of(Index u, Index v, Index& keep, Index& gone, Vec3d& pos, double& cost) const {
+    if (locked_[u] && locked_[v]) return false;
+    const Quadric q = Q_[u] + Q_[v];
+    if (locked_[u] || locked_[v]) {
+      keep = locked_[u] ? u : v;
+      gone = keep == u ? v : u;
+      pos = P_[keep];
+      cost = q.eval(pos);
+      return true;
+    }
+    keep = v;
+    gone = u;
+    auto along = [&](std::initializer_list<double> ts) {
+      double best = INFINITY;
+      for (double t : ts) {
+        const Vec3d p = (1 - t) * P_[u] + t * P_[v];
+        const double e = q.eval(p);
+        if (e < best) {
+          best = e;
+          pos = p;
+        }
+      }
+      cost = best;
+    };
+    switch (opt_.placement) {
+      case Placement::Midpoint:
+        pos = 0.5 * (P_[u] + P_[v]);
+        cost = q.eval(pos);
+        break;
+      case Placement::Endpoint:
+        along({0.0, 1.0});
+        break;
+      case Placement::Optimal: {
+        const auto x = q.minimiser();
+        const Vec3d mid = 0.5 * (P_[u] + P_[v]);
+        const double len = (P_[u] - P_[v]).norm();
+        if (x && (*x - mid).norm() <= 2 * len) {
+          pos = *x;
+          cost = q.eval(pos);
+        } else {  // singular or far away: the cheapest of points along the edge
+          along({0.0, 0.25, 0.5, 0.75, 1.0});
+        }
+        break;
+      }
+    }
+    if (!boundary_[gone] || boundary_[keep]) return true;
+    // A boundary vertex folds into an interior one: keep the boundary vertex instead.
+    std::swap(keep, gone);
+    return true;
+  }
+
+  static bool has(const std::array<Index, 3>& t, Index v) { return t[0] == v || t[1] == v || t[2] == v; }
+
+  bool valid(Index gone, Index keep, const Vec3d& pos) {
+    // Faces on the edge, and the vertices opposite it.
+    opposite_.clear();
+    for (Index f : vf_[gone])
+      if (has(tri_[f], keep))
+        for (Index w : tri_[f])
+          if (w != gone && w != keep) opposite_.push_back(w);
+    if (opposite_.empty() || opposite_.size() > 2) return false;
+    if (opposite_.size() == 2 && boundary_[gone] && boundary_[keep]) return false;  // would pinch
+    // Link condition: the common neighbours are exactly the opposite vertices.
+    ngone_.clear();
+    nkeep_.clear();
+    for (Index f : vf_[gone])
+      for (Index w : tri_[f])
+        if (w != gone) ngone_.push_back(w);
+    for (Index f : vf_[keep])
+      for (Index w : tri_[f])
+        if (w != keep) nkeep_.push_back(w);
+    std::sort(ngone_.begin(), ngone_.end());
+    ngone_.erase(std::unique(ngone_.begin(), ngone_.end()), ngone_.end());
+    std::sort(nkeep_.begin(), nkeep_.end());
+    nkeep_.erase(std::unique(nkeep_.begin(), nkeep_.end()), nkeep_.end());
+    std::size_t common = 0;
+    for (Index w : ngone_)
+      if (w != keep && std::binary_search(nkeep_.begin(), nkeep_.end(), w)) {
+        if (std::find(opposite_.begin(), opposite_.end(), w) == opposite_.end()) return false;
+        ++common;
+      }
+    if (common != opposite_.size()) return false;
+    // Faces that move must not flip, degenerate or duplicate another face.
+    for (Index moved : {gone, keep})
+      for (Index f : vf_[moved]) {
+        const auto& t = tri_[f];
+        if (has(t, gone) && has(t, keep)) continue;
+        std::array<Vec3d, 3> before, after;
+        for (int k = 0; k < 3; ++k) {
+          before[k] = P_[t[k]];
+          after[k] = (t[k] == gone || t[k] == keep) ? pos : P_[t[k]];
+        }
+        const Vec3d n0 = (before[1] - before[0]).cross(before[2] - before[0]);
+        const Vec3d n1 = (after[1] - after[0]).cross(after[2] - after[0]);
+        const double l0 = n0.norm(), l1 = n1.norm();
+        if (!(l1 > 1e-12 * std::max(l0, (after[1] - after[0]).squaredNorm()))) return false;
+        if (opt_.prevent_flips && l0 > 0 && n0.dot(n1) < 0.2 * l0 * l1) return false;
+        if (opt_.prevent_flips && !folds_ok(f, gone, keep, pos, n1 / l1)) return false;
+        if (moved == gone) {  // (keep, a, b) must not exist already
+          Index a = kInvalidIndex, b = kInvalidIndex;
+          for (Index w : t)
+            if (w != gone) (a == kInvalidIndex ? a : b) = w;
+          for (Index g : vf_[keep])
+            if (has(tri_[g], a) && has(tri_[g], b)) return false;
+        }
+      }
+    return true;
+  }
+
+  // After the move, face f (normal n) must not fold back onto a neighbour across one of its
+  // edges: no dihedral sharper than about 135° that was not already there.
+  bool folds_ok(Index f, Index gone, Index keep, const Vec3d& pos, const Vec3d& n) const {
+    auto mapped = [&](Index v) { return v == gone ? keep : v; };
+    auto position = [&](Index v) { return (v == gone || v == keep) ? pos : P_[v]; };
+    auto new_normal = [&](Index g) {
+      const auto& t = tri_[g];
+      return (position(t[1]) - position(t[0])).cross(position(t[2]) - position(t[0])).normalized();
+    };
+    auto old_normal = [&](Index g) {
+      const auto& t = tri_[g];
+      return (P_[t[1]] - P_[t[0]]).cross(P_[t[2]] - P_[t[0]]).normalized();
+    };
+    const Vec3d n_old = old_normal(f);
+    const auto& t = tri_[f];
+    for (int k = 0; k < 3; ++k) {
+      const Index a = mapped(t[k]), b = mapped(t[(k + 1) % 3]);
+      auto scan = [&](const std::vector<Index>& faces) {
+        for (Index g : faces) {
+          if (g == f) continue;
+          const auto& u = tri_[g];
+          if (has(u, gone) && has(u, keep)) continue;  // removed by the collapse
+          if (!(mapped(u[0]) == b || mapped(u[1]) == b || mapped(u[2]) == b)) continue;
+          const double after = n.dot(new_normal(g));
+          if (after < -0.7 && after < n_old.dot(old_normal(g)) - 1e-9) return false;
+        }
+        return true;
+      };
+      if (a == keep) {
+        if (!scan(vf_[keep]) || !scan(vf_[gone])) return false;
+      } else if (!scan(vf_[a])) {
+        return false;
+      }
+    }
+    return true;
+  }
+
+  void collapse(Index gone, Index keep, const Vec3d& pos) {
+    // Attribute of `gone`'s corners once they belong to `keep`.
+    Index seam_tex = kInvalidIndex, seam_col = kInvalidIndex;
+    for (Index f : vf_[gone])
+      if (has(tri_[f], keep))
+        for (int k = 0; k < 3; ++k)
+          if (tri_[f][k] == keep) {
+            if (has_tex_) seam_tex = tex_[3 * f + k];
+            if (has_col_) seam_col = col_[3 * f + k];
+          }
+    const bool interpolate = !locked_[keep] && !locked_[gone];
+    Index new_tex = seam_tex, new_col = seam_col;
+    if (interpolate) {
+      const Vec3d e = P_[keep] - P_[gone];
+      const double t = e.squaredNorm() > 0 ? std::clamp((pos - P_[gone]).dot(e) / e.squaredNorm(), 0.0, 1.0) : 0.5;
+      if (has_tex_) {
+        tex_values_.push_back((1 - t) * tex_values_[ref_tex_[gone]] + t * tex_values_[ref_tex_[keep]]);
+        new_tex = static_cast<Index>(tex_values_.size() - 1);
+        ref_tex_[keep] = new_tex;
+      }
+      if (has_col_) {
+        col_values_.push_back(float(1 - t) * col_values_[ref_col_[gone]] + float(t) * col_values_[ref_col_[keep]]);
+        new_col = static_cast<Index>(col_values_.size() - 1);
+        ref_col_[keep] = new_col;
+      }
+    } else if (!seam_[keep]) {  // locked by preserve_boundary only: one value at keep
+      if (has_tex_) new_tex = ref_tex_[keep];
+      if (has_col_) new_col = ref_col_[keep];
+    }
+    for (Index f : vf_[gone]) {
+      auto& t = tri_[f];
+      if (has(t, keep)) {  // on the edge: removed
+        alive_[f] = 0;
+        --alive_faces_;
+        for (Index w : t)
+          if (w != gone) {
+            auto& l = vf_[w];
+            l.erase(std::find(l.begin(), l.end(), f));
+          }
+        continue;
+      }
+      for (int k = 0; k < 3; ++k)
+        if (t[k] == gone) {
+          t[k] = keep;
+          if (has_tex_) tex_[3 * f + k] = new_tex;
+          if (has_col_) col_[3 * f + k] = new_col;
+        }
+      vf_[keep].push_back(f);
+    }
+    vf_[gone].clear();
+    vf_[gone].shrink_to_fit();
+    if (interpolate)  // every corner of keep takes the interpolated value
+      for (Index f : vf_[keep])
+        for (int k = 0; k < 3; ++k)
+          if (tri_[f][k] == keep) {
+            if (has_tex_) tex_[3 * f + k] = new_tex;
+            if (has_col_) col_[3 * f + k] = new_col;
+          }
+    P_[keep] = pos;
+    Q_[keep] += Q_[gone];
+    boundary_[keep] = boundary_[keep] || boundary_[gone];
+    ++version_[gone];
+    ++version_[keep];
+    // New candidates around the kept vertex.
+    nkeep_.clear();
+    for (Index f : vf_[keep])
+      for (Index w : tri_[f])
+        if (w != keep) nkeep_.push_back(w);
+    std::sort(nkeep_.begin(), nkeep_.end());
+    nkeep_.erase(std::unique(nkeep_.begin(), nkeep_.end()), nkeep_.end());
+    for (Index w : nkeep_) push(std::min(keep, w), std::max(keep, w));
+  }
+
+  void push(Index u, Index v) {
+    Index keep, gone;
+    Vec3d pos;
+    double cost;
+    if (!target_of(u, v, keep, gone, pos, cost)) return;
+    heap_.push({std::max(0.0, cost), u, v, version_[u], version_[v]});
+  }
+
+  Mesh output() const {
+    Mesh m;
+    std::vector<Index> remap(P_.size(), kInvalidIndex);
+    std::vector<Index> tex_remap(tex_values_.size(), kInvalidIndex), col_remap(col_values_.size(), kInvalidIndex);
+    for (Index f = 0; f < tri_.size(); ++f) {
+      if (!alive_[f]) continue;
+      Index c[3];
+      for (int k = 0; k < 3; ++k) {
+        const Index v = tri_[f][k];
+        if (remap[v] == kInvalidIndex) {
+          remap[v] = static_cast<Index>(m.positions.size());
+          m.positions.push_back(P_[v].cast<float>());
+        }
+        c[k] = remap[v];
+        if (has_tex_) {
+          Index& t = tex_remap[tex_[3 * f + k]];
+          if (t == kInvalidIndex) {
+            t = static_cast<Index>(m.texcoords.values.size());
+            m.texcoords.values.push_back(tex_values_[tex_[3 * f + k]]);
+          }
+          m.texcoords.indices.push_back(t);
+        }
+        if (has_col_) {
+          Index& t = col_remap[col_[3 * f + k]];
+          if (t == kInvalidIndex) {
+            t = static_cast<Index>(m.colors.values.size());
+            m.colors.values.push_back(col_values_[col_[3 * f + k]]);
+          }
+          m.colors.indices.push_back(t);
+        }
+      }
+      m.add_face({c[0], c[1], c[2]});
+    }
+    return m;
+  }
+
+  DecimateOptions opt_;
+  Mesh tri_mesh_;
+  std::vector<Vec3d> P_;
+  std::vector<std::array<Index, 3>> tri_;
+  std::vector<char> alive_, boundary_, locked_, seam_;
+  std::size_t alive_faces_ = 0;
+  std::vector<std::vector<Index>> vf_;
+  std::vector<Quadric> Q_;
+  std::vector<std::uint32_t> version_;
+  bool has_tex_ = false, has_col_ = false;
+  std::vector<Index> tex_, col_, ref_tex_, ref_col_;
+  std::vector<Vec2f> tex_values_;
+  std::vector<Vec4f> col_values_;
+  std::priority_queue<Candidate> heap_;
+  std::vector<Index> opposite_, ngone_, nkeep_;
+};
+
+}  // namespace
+
+DecimateResult decimate(const Mesh& mesh, const DecimateOptions& options, Progress& progress) {
+  if (!options.target_faces && !options.target_ratio && !options.max_error)
+    throw InvalidInput("decimate needs one of target_faces, target_ratio or max_error");
+  if (options.target_ratio && !(*options.target_ratio > 0 && *options.target_ratio <= 1))
+    throw InvalidInput("target_ratio must be in (0, 1]");
+  if (options.max_error && !(*options.max_error >= 0)) throw InvalidInput("max_error must be at least 0");
+  progress.update("prepare", 0.0);
+  Decimator d(mesh, options);
+  return d.run(progress);
+}
+
+}  // namespace facet

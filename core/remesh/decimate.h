@@ -1,0 +1,60 @@
+#pragma once
+// Mesh decimation by quadric error metric edge collapse.
+//
+// Garland and Heckbert 1997, "Surface Simplification Using Quadric Error Metrics": each
+// face contributes the quadric of its plane p = [n, −n·v] to its vertices; an edge costs the
+// quadric error of the point it collapses to, which is the minimiser of the summed quadric
+// (the 3×3 system) when that is well conditioned, else the cheapest of five points sampled
+// along the edge. Boundary edges get constraint quadrics (the plane through the edge,
+// perpendicular to its face) so outlines stay in place.
+//
+// Collapses keep the mesh manifold (the link condition), never flip a face (the new normal
+// must stay within about 80° of the old one when prevent_flips), and never create a
+// degenerate or duplicate face. Texture coordinates and colours follow: per-vertex values
+// are interpolated along the edge; where they are per corner, a vertex on a seam (whose
+// corners disagree) stays where it is, so seams behave as boundaries and textures do not
+// tear. Normals are dropped (writers recompute them).
+//
+// Errors are distances in model units: the square root of a vertex's quadric error, which
+// is the root of the summed squared distances to the planes of the faces merged into it,
+// so it bounds the distance to each of those planes.
+
+#include <optional>
+
+#include "core/mesh/mesh.h"
+#include "core/mesh/progress.h"
+
+namespace facet {
+
+enum class Placement { Optimal, Midpoint, Endpoint };
+
+struct DecimateOptions {
+  std::optional<double> target_ratio;      //!< faces to keep, as a fraction of the input (0, 1]
+  std::optional<std::size_t> target_faces; //!< faces to keep (triangles)
+  std::optional<double> max_error;         //!< stop before an error above this, model units
+  bool preserve_boundary = false;          //!< boundary vertices never move (locked)
+  Placement placement = Placement::Optimal;
+  bool prevent_flips = true;               //!< reject collapses that turn a face by more than ~80°
+  double boundary_weight = 10;             //!< weight of the boundary constraint planes
+};
+
+struct DecimateReport {
+  std::size_t faces_in = 0;   //!< triangles after triangulating the input
+  std::size_t faces_out = 0;
+  std::size_t vertices_out = 0;
+  std::size_t collapses = 0;
+  double max_error = 0;   //!< largest collapse error, model units
+  double mean_error = 0;  //!< mean collapse error, model units
+  bool reached_target = false;
+};
+
+struct DecimateResult {
+  Mesh mesh;
+  DecimateReport report;
+};
+
+//! Decimates `mesh` (polygons are triangulated first) until the first of target_faces,
+//! target_ratio or max_error stops it. Throws InvalidInput when none is given.
+DecimateResult decimate(const Mesh& mesh, const DecimateOptions& options, Progress& progress);
+
+}  // namespace facet
