@@ -90,6 +90,7 @@ find_package(Threads REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(facet_server STATIC
   server/jobs/sqlite_store.cpp
+  server/jobs/job_record.cpp
   server/jobs/job_manager.cpp
   server/http/problem.cpp
   server/http/server.cpp

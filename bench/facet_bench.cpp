@@ -15,6 +15,9 @@
 #include <string>
 
 #include "core/analysis/analyze.h"
+#include "core/analysis/distance.h"
+#include "core/mesh/mesh_ops.h"
+#include "core/remesh/decimate.h"
 #include "core/io/mesh_io.h"
 #include "core/mesh/halfedge_mesh.h"
 #include "tests/test_meshes.h"
@@ -78,5 +81,25 @@ int main(int argc, char** argv) {
   Progress progress;
   const double t_analyze = best_seconds(3, [&] { analyze(sphere, {}, progress); });
   std::printf("| analyze (topology + both curvatures' inputs), per M triangles | %.3f s | — | — |\n", t_analyze / mtri);
+
+  // Decimation (peers: meshoptimizer, OpenMesh, CGAL to come in this table).
+  for (const char* name : {"stanford-bunny.obj", "fandisk.obj"})
+    for (double ratio : {0.1, 0.01}) {
+      const Mesh in = io::read_mesh_file(data + "/" + name);
+      DecimateOptions o;
+      o.target_ratio = ratio;
+      DecimateResult r;
+      const double t = best_seconds(3, [&] { r = decimate(in, o, progress); });
+      const SurfaceDeviation dev = surface_deviation(in, r.mesh);
+      const double diag = bounding_box(in).diagonal().norm();
+      std::printf("| decimate %s to %g%% | %.3f s (%.2f M input triangles/s), Hausdorff %.2e, RMS %.2e of the diagonal | — | — |\n",
+                  name, ratio * 100, t, r.report.faces_in / 1e6 / t, dev.hausdorff / diag, dev.rms / diag);
+    }
+  {
+    DecimateOptions o;
+    o.target_ratio = 0.1;
+    const double t = best_seconds(1, [&] { decimate(sphere, o, progress); });
+    std::printf("| decimate icosphere %.2f M triangles to 10%% | %.2f s (%.2f M input triangles/s) | — | — |\n", mtri, t, mtri / t);
+  }
   return 0;
 }

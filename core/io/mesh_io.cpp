@@ -70,9 +70,11 @@ Format sniff_format(std::string_view b) {
   if (t.substr(0, 5) == "solid" && t.find("facet") != std::string_view::npos) return Format::Stl;
   // OBJ: a line starting with an OBJ keyword in the first kilobytes.
   const std::string_view head = b.substr(0, 65536);
-  for (std::string_view key : {"v ", "f ", "vt ", "vn ", "o ", "g ", "mtllib "})
-    if (head.substr(0, key.size()) == key || head.find("\n" + std::string(key)) != std::string_view::npos)
-      return Format::Obj;
+  for (std::string_view key : {"v ", "f ", "vt ", "vn ", "o ", "g ", "mtllib "}) {
+    if (head.substr(0, key.size()) == key) return Format::Obj;
+    for (std::size_t at = head.find(key); at != std::string_view::npos; at = head.find(key, at + 1))
+      if (at > 0 && head[at - 1] == '\n') return Format::Obj;
+  }
   return Format::Unknown;
 }
 
@@ -104,7 +106,17 @@ std::string read_file(const std::string& path, std::size_t max_bytes) {
   if (!in) throw InvalidInput(path + ": cannot open the file");
   in.seekg(0, std::ios::end);
   const std::streamoff size = in.tellg();
-  if (size < 0) throw InvalidInput(path + ": cannot read the file");
+  if (size < 0 || !in) {  // a pipe or another stream that cannot seek: read it through
+    std::ifstream pipe(path, std::ios::binary);
+    std::string data;
+    char buf[1 << 16];
+    while (pipe.read(buf, sizeof buf) || pipe.gcount() > 0) {
+      data.append(buf, static_cast<std::size_t>(pipe.gcount()));
+      if (data.size() > max_bytes)
+        throw InvalidInput(path + ": the file is larger than the limit of " + std::to_string(max_bytes) + " bytes");
+    }
+    return data;
+  }
   if (static_cast<std::size_t>(size) > max_bytes)
     throw InvalidInput(path + ": the file is larger than the limit of " + std::to_string(max_bytes) + " bytes");
   in.seekg(0);

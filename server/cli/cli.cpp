@@ -13,6 +13,7 @@
 #include "core/io/mesh_io.h"
 #include "server/cli/progress_bar.h"
 #include "server/jobs/registry.h"
+#include "server/jobs/store.h"
 
 namespace facet::cli {
 
@@ -46,13 +47,6 @@ const char* kUsage =
 Progress* g_progress = nullptr;
 extern "C" void on_sigint(int) {
   if (g_progress) g_progress->cancel();
-}
-
-std::string iso_now() {
-  std::time_t t = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
 }
 
 struct Args {
@@ -116,7 +110,12 @@ int execute(const json& doc, const std::string& source, const std::filesystem::p
   } catch (const jobs::ParamErrors& e) {
     throw InvalidInput(source + ": " + e.what());
   }
-  const std::string created = iso_now();
+  jobs::JobRecord rec;
+  rec.id = jobs::random_id("cli-");
+  rec.type = spec.type->name;
+  rec.input_mesh = spec.mesh.value_or("");
+  rec.params = spec.params;
+  rec.created_at = jobs::iso_time_now();
   std::optional<Mesh> input;
   std::string input_path;
   if (spec.mesh) {
@@ -132,34 +131,32 @@ int execute(const json& doc, const std::string& source, const std::filesystem::p
   g_progress = &progress;
   std::signal(SIGINT, on_sigint);
   const auto t0 = std::chrono::steady_clock::now();
-  const std::string started = iso_now();
+  rec.started_at = jobs::iso_time_now();
   jobs::JobResult result = spec.type->run(input ? &*input : nullptr, spec.params, progress);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   progress.finish();
   g_progress = nullptr;
   std::signal(SIGINT, SIG_DFL);
 
-  json record = {{"id", "cli-" + std::to_string(std::time(nullptr))},
-                 {"type", spec.type->name},
-                 {"status", "succeeded"},
-                 {"progress", 1.0},
-                 {"created_at", created},
-                 {"started_at", started},
-                 {"finished_at", iso_now()},
-                 {"seconds", seconds},
-                 {"error", nullptr},
-                 {"params", spec.params}};
-  json res = {{"mesh", nullptr}, {"report", result.report}};
-  if (result.mesh) res["stats"] = jobs::mesh_stats(*result.mesh);
+  rec.status = jobs::JobStatus::Succeeded;
+  rec.progress = 1.0;
+  rec.stage = "done";
+  rec.seconds = seconds;
+  rec.result_report = result.report;
+  if (result.mesh) rec.result_stats = jobs::mesh_stats(*result.mesh);
+  std::optional<std::uintmax_t> bytes;
   if (!args.out.empty()) {
     if (!result.mesh) throw UsageError("a " + spec.type->name + " job makes no mesh to write to " + args.out);
     io::WriteOptions w = result.write;
     w.extras_json = json{{"facet", {{"type", spec.type->name}, {"report", result.report}}}}.dump();
     io::write_mesh_file(*result.mesh, args.out, w);
-    res["mesh"] = args.out;
-    res["bytes"] = std::filesystem::file_size(args.out);
+    rec.result_mesh = args.out;
+    bytes = std::filesystem::file_size(args.out);
   }
-  record["result"] = res;
+  rec.finished_at = jobs::iso_time_now();
+  json record = jobs::job_record_json(rec);
+  record.erase("links");  // nothing to link to outside the server
+  if (bytes) record["result"]["bytes"] = *bytes;
 
   if (args.json) {
     std::cout << record.dump() << "\n";

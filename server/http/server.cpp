@@ -3,6 +3,8 @@
 #include "server/http/server.h"
 
 #include <httplib.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -125,6 +127,9 @@ struct Server::Impl {
     http.set_socket_options([this](socket_t sock) {
       int yes = 1;
       ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+      // Accepted sockets inherit TCP_NODELAY: without it a response written in two parts
+      // waits for the client's delayed ACK (about 40 ms a request).
+      ::setsockopt(sock, IPPROTO_TCP, TCP_NODELAY, &yes, sizeof yes);
       listen_fd = sock;
     });
     http.set_read_timeout(60);
@@ -134,29 +139,6 @@ struct Server::Impl {
   }
 
   // ---------- records ----------
-  static json record_json(const JobRecord& r) {
-    json j = {{"id", r.id},
-              {"type", r.type},
-              {"status", jobs::to_string(r.status)},
-              {"progress", r.progress},
-              {"stage", r.stage},
-              {"created_at", r.created_at},
-              {"started_at", r.started_at.empty() ? json(nullptr) : json(r.started_at)},
-              {"finished_at", r.finished_at.empty() ? json(nullptr) : json(r.finished_at)},
-              {"error", r.error.empty() ? json(nullptr) : json(r.error)},
-              {"input", r.input_mesh.empty() ? json::object() : json{{"mesh", r.input_mesh}}},
-              {"params", r.params},
-              {"result", nullptr},
-              {"links",
-               {{"self", "/v1/jobs/" + r.id}, {"events", "/v1/jobs/" + r.id + "/events"}, {"result", "/v1/jobs/" + r.id + "/result"}}}};
-    if (r.status == JobStatus::Succeeded) {
-      j["result"] = {{"mesh", r.result_mesh.empty() ? json(nullptr) : json(r.result_mesh)},
-                     {"stats", r.result_stats},
-                     {"report", r.result_report}};
-      j["seconds"] = r.seconds;
-    }
-    return j;
-  }
   static json mesh_json(const jobs::MeshRecord& m) {
     json j = {{"id", m.id}, {"format", m.format}, {"stats", m.stats}, {"created_at", m.created_at}, {"bytes", m.bytes},
               {"links", {{"self", "/v1/meshes/" + m.id}, {"file", "/v1/meshes/" + m.id + "/file"}}}};
@@ -277,19 +259,19 @@ struct Server::Impl {
       json out = json::array();
       for (const auto& r : store->list_jobs(status, req.get_param_value("type"), static_cast<std::size_t>(limit))) {
         auto live = manager->get(r.id);
-        out.push_back(record_json(live ? *live : r));
+        out.push_back(jobs::job_record_json(live ? *live : r));
       }
       send_json(res, 200, {{"jobs", out}});
     });
     http.Get(R"(/v1/jobs/([^/]+))", [this](const httplib::Request& req, httplib::Response& res) {
-      send_json(res, 200, record_json(job_or_404(req.matches[1])));
+      send_json(res, 200, jobs::job_record_json(job_or_404(req.matches[1])));
     });
     http.Delete(R"(/v1/jobs/([^/]+))", [this](const httplib::Request& req, httplib::Response& res) {
       const JobRecord r = job_or_404(req.matches[1]);
       if (jobs::is_terminal(r.status))
         throw HttpError(409, "Conflict", "job " + r.id + " already ended as " + jobs::to_string(r.status));
       manager->cancel(r.id);
-      send_json(res, 202, record_json(*manager->get(r.id)));
+      send_json(res, 202, jobs::job_record_json(*manager->get(r.id)));
     });
     http.Get(R"(/v1/jobs/([^/]+)/result)", [this](const httplib::Request& req, httplib::Response& res) {
       const JobRecord r = job_or_404(req.matches[1]);
@@ -428,10 +410,10 @@ struct Server::Impl {
         if (!change) break;
         r = change->first;
         version = change->second;
-        if (jobs::is_terminal(r.status)) return send_json(res, 200, record_json(r));
+        if (jobs::is_terminal(r.status)) return send_json(res, 200, jobs::job_record_json(r));
       }
     }
-    send_json(res, 202, record_json(r));
+    send_json(res, 202, jobs::job_record_json(r));
   }
 
   void events(const httplib::Request& req, httplib::Response& res) {
@@ -475,7 +457,7 @@ struct Server::Impl {
       }
       if (status != state->status) {
         state->status = status;
-        out += "event: status\nid: " + std::to_string(version) + "\ndata: " + record_json(rec).dump() + "\n\n";
+        out += "event: status\nid: " + std::to_string(version) + "\ndata: " + jobs::job_record_json(rec).dump() + "\n\n";
       }
       if (!out.empty() && !sink.write(out.data(), out.size())) return false;
       if (jobs::is_terminal(rec.status)) sink.done();

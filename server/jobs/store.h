@@ -46,6 +46,9 @@ struct JobRecord {
   double seconds = 0;  //!< run time
 };
 
+//! The job record of SPEC §4 as the API and `facet run --json` show it.
+json job_record_json(const JobRecord& record);
+
 class Store {
  public:
   virtual ~Store() = default;

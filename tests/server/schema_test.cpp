@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <set>
 
 #include "server/jobs/registry.h"
 
@@ -16,6 +17,17 @@ TEST(Schemas, ProtoFilesEqualTheRegistry) {
     ASSERT_TRUE(f.good()) << path << " is missing (run scripts/gen-schemas)";
     EXPECT_EQ(json::parse(f), t.schema) << path << " differs from the registry (run scripts/gen-schemas)";
   }
+}
+
+TEST(Schemas, OpenApiNamesEveryJobType) {
+  std::ifstream f(std::string(FACET_SOURCE_DIR) + "/proto/openapi.json");
+  const json doc = json::parse(f);
+  std::set<std::string> listed;
+  for (const json& alt : doc["components"]["schemas"]["JobRequest"]["oneOf"]) {
+    listed.insert(alt["properties"]["type"]["const"].get<std::string>());
+    EXPECT_EQ(alt["properties"]["params"]["$ref"], "schemas/" + alt["properties"]["type"]["const"].get<std::string>() + ".schema.json");
+  }
+  for (const JobType& t : JobRegistry::builtin().types()) EXPECT_TRUE(listed.count(t.name)) << t.name << " missing from proto/openapi.json";
 }
 
 TEST(Schemas, DefaultsValidateAndBadValuesNameTheField) {
