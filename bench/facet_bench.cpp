@@ -2,9 +2,10 @@
 //   - parse throughput (MB/s): OBJ against tinyobjloader; PLY and STL (no peer reader in Debian's C++ set)
 //   - half-edge build rate and bytes per triangle
 //   - analysis time per million triangles
+//   - decimation time and sampled error against meshoptimizer (meshopt_simplify)
 //   - Draco GLB size: written by scripts/bench, which also runs the draco_encoder CLI
 // Prints a Markdown table on stdout. Each figure is the best of several repetitions.
-#define TINYOBJLOADER_USE_DOUBLE_NO
+#include <meshoptimizer.h>
 #include <tiny_obj_loader.h>
 
 #include <chrono>
@@ -82,18 +83,35 @@ int main(int argc, char** argv) {
   const double t_analyze = best_seconds(3, [&] { analyze(sphere, {}, progress); });
   std::printf("| analyze (topology + both curvatures' inputs), per M triangles | %.3f s | — | — |\n", t_analyze / mtri);
 
-  // Decimation (peers: meshoptimizer, OpenMesh, CGAL to come in this table).
-  for (const char* name : {"stanford-bunny.obj", "fandisk.obj"})
+  // Decimation against meshoptimizer's meshopt_simplify at the same face count; both measured
+  // with the same sampled symmetric distance (OpenMesh and CGAL are still to be added).
+  for (const char* name : {"stanford-bunny.obj", "fandisk.obj", "spot_triangulated.obj"})
     for (double ratio : {0.1, 0.01}) {
-      const Mesh in = io::read_mesh_file(data + "/" + name);
+      Mesh in = triangulate(io::read_mesh_file(data + "/" + name));
+      in.texcoords.clear();  // geometry only, as meshopt_simplify sees it
+      in.normals.clear();
       DecimateOptions o;
       o.target_ratio = ratio;
       DecimateResult r;
       const double t = best_seconds(3, [&] { r = decimate(in, o, progress); });
       const SurfaceDeviation dev = surface_deviation(in, r.mesh);
       const double diag = bounding_box(in).diagonal().norm();
-      std::printf("| decimate %s to %g%% | %.3f s (%.2f M input triangles/s), Hausdorff %.2e, RMS %.2e of the diagonal | — | — |\n",
-                  name, ratio * 100, t, r.report.faces_in / 1e6 / t, dev.hausdorff / diag, dev.rms / diag);
+      std::vector<unsigned> out(in.corners.size());
+      std::size_t n = 0;
+      const std::size_t target_index = static_cast<std::size_t>(std::llround(ratio * double(in.num_faces()))) * 3;
+      const double t_mo = best_seconds(3, [&] {
+        n = meshopt_simplify(out.data(), in.corners.data(), in.corners.size(), in.positions[0].data(), in.num_vertices(),
+                             sizeof(Vec3f), target_index, 1.0f, 0, nullptr);
+      });
+      Mesh mo;
+      mo.positions = in.positions;
+      for (std::size_t i = 0; i + 2 < n; i += 3) mo.add_face({out[i], out[i + 1], out[i + 2]});
+      const SurfaceDeviation dmo = surface_deviation(in, mo);
+      std::printf("| decimate %s to %g%%: time | %.3f s (%.2f M input triangles/s) | meshoptimizer %.3f s | %.2f |\n", name, ratio * 100,
+                  t, in.num_faces() / 1e6 / t, t_mo, t / t_mo);
+      std::printf("| decimate %s to %g%%: Hausdorff / RMS (of the diagonal), faces | %.2e / %.2e, %zu | meshoptimizer %.2e / %.2e, %zu | %.2f / %.2f |\n",
+                  name, ratio * 100, dev.hausdorff / diag, dev.rms / diag, r.mesh.num_faces(), dmo.hausdorff / diag, dmo.rms / diag,
+                  mo.num_faces(), dev.hausdorff / dmo.hausdorff, dev.rms / dmo.rms);
     }
   {
     DecimateOptions o;

@@ -19,7 +19,7 @@ std::string write_obj(const Mesh& mesh);
 std::string write_ply(const Mesh& mesh);
 std::string write_stl(const Mesh& mesh);
 std::string write_off(const Mesh& mesh);
-std::string write_gltf(const Mesh& mesh, const WriteOptions& options, bool binary);
+std::string write_gltf(const std::vector<SceneNode>& nodes, const WriteOptions& options, bool binary);
 
 //! Face counts and sizes from a header are checked against this before allocating.
 inline constexpr std::size_t kMaxElements = std::size_t(1) << 31;

@@ -350,6 +350,12 @@ Mesh read_gltf(std::string_view data, const std::string& name, bool binary, cons
     if (on_stack[ni] || depth > 64) r.fail("the node hierarchy has a cycle or is too deep");
     on_stack[ni] = true;
     const tinygltf::Node& node = model.nodes[ni];
+    // Overlays Facet wrote beside a result (error ellipsoids) are not part of the surface.
+    if (node.extras.IsObject() && node.extras.Has("facet") && node.extras.Get("facet").IsObject() &&
+        node.extras.Get("facet").Has("overlay")) {
+      on_stack[ni] = false;
+      return;
+    }
     const Eigen::Matrix4d world = parent * node_matrix(node);
     if (node.mesh >= 0) {
       if (static_cast<std::size_t>(node.mesh) >= model.meshes.size()) r.fail("a node refers to a missing mesh");
@@ -552,19 +558,28 @@ void write_plain_primitive(Writer& w, const Mesh& m, json& prim) {
 
 }  // namespace
 
-std::string write_gltf(const Mesh& mesh, const WriteOptions& options, bool binary) {
+std::string write_gltf(const std::vector<SceneNode>& nodes, const WriteOptions& options, bool binary) {
   Writer w;
   w.doc["asset"] = {{"version", "2.0"}, {"generator", "Facet"}};
   if (!options.extras_json.empty()) w.doc["asset"]["extras"] = json::parse(options.extras_json);
   w.doc["scene"] = 0;
   w.doc["scenes"] = json::array({{{"nodes", {0}}}});
-  w.doc["nodes"] = json::array({{{"mesh", 0}, {"name", "facet"}}});
+  w.doc["nodes"] = json::array();
+  w.doc["meshes"] = json::array();
+  w.doc["scenes"][0]["nodes"] = json::array();
   w.doc["materials"] = json::array({{{"pbrMetallicRoughness", {{"baseColorFactor", {0.8, 0.8, 0.8, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 0.7}}},
+                                     {"doubleSided", true}},
+                                    {{"name", "overlay"},
+                                     {"pbrMetallicRoughness", {{"baseColorFactor", {0.9, 0.3, 0.2, 0.45}}, {"metallicFactor", 0.0}, {"roughnessFactor", 0.5}}},
+                                     {"alphaMode", "BLEND"},
                                      {"doubleSided", true}}});
   w.doc["bufferViews"] = json::array();
   w.doc["accessors"] = json::array();
-  json primitives = json::array();
   bool used_draco = false;
+  for (const SceneNode& node : nodes) {
+  const Mesh& mesh = *node.mesh;
+  const int material = node.overlay ? 1 : 0;
+  json primitives = json::array();
   if (mesh.num_faces() > 0) {
     Mesh tri = triangulate(mesh);
     if (tri.normals.empty() && options.normals) tri.normals.values = vertex_normals(tri);
@@ -588,7 +603,7 @@ std::string write_gltf(const Mesh& mesh, const WriteOptions& options, bool binar
       pv = std::move(used);
     }
     if (pv.num_faces() > 0) {
-      json prim = {{"mode", 4}, {"material", 0}};
+      json prim = {{"mode", 4}, {"material", material}};
       if (options.draco) {
         write_draco_primitive(w, pv, options, prim);
         used_draco = true;
@@ -603,12 +618,21 @@ std::string write_gltf(const Mesh& mesh, const WriteOptions& options, bool binar
     std::vector<Vec3f> pts;
     pts.reserve(line.size());
     for (Index v : line) pts.push_back(mesh.positions[v]);
-    json prim = {{"mode", 3}, {"material", 0}};
+    json prim = {{"mode", 3}, {"material", material}};
     prim["attributes"]["POSITION"] = w.add_float_accessor(pts, "VEC3", true);
     primitives.push_back(prim);
   }
-  if (primitives.empty()) throw InvalidInput("nothing to write: the mesh has no faces or lines");
-  w.doc["meshes"] = json::array({{{"primitives", primitives}, {"name", "facet"}}});
+  if (primitives.empty()) {
+    if (&node == &nodes.front()) throw InvalidInput("nothing to write: the mesh has no faces or lines");
+    continue;
+  }
+  w.doc["meshes"].push_back({{"primitives", primitives}, {"name", node.name}});
+  w.doc["nodes"].push_back({{"mesh", w.doc["meshes"].size() - 1}, {"name", node.name}});
+  if (node.overlay) w.doc["nodes"].back()["extras"] = {{"facet", {{"overlay", true}}}};
+  w.doc["scenes"][0]["nodes"].push_back(w.doc["nodes"].size() - 1);
+  }
+  if (w.doc["materials"].size() > 1 && std::none_of(nodes.begin(), nodes.end(), [](const SceneNode& n) { return n.overlay; }))
+    w.doc["materials"].erase(1);  // unused materials draw a validator warning
   if (used_draco) {
     w.doc["extensionsUsed"] = {kDraco};
     w.doc["extensionsRequired"] = {kDraco};

@@ -140,7 +140,13 @@ Mesh read_mesh_file(const std::string& path, const ReadOptions& options) {
 }
 
 std::string write_mesh(const Mesh& mesh, Format format, const WriteOptions& options) {
-  mesh.validate("output mesh");
+  return write_scene({{"facet", &mesh, false}}, format, options);
+}
+
+std::string write_scene(const std::vector<SceneNode>& nodes, Format format, const WriteOptions& options) {
+  if (nodes.empty() || !nodes.front().mesh) throw InvalidInput("nothing to write");
+  for (const SceneNode& n : nodes) n.mesh->validate("output mesh " + n.name);
+  const Mesh& mesh = *nodes.front().mesh;
   for (int bits : {options.position_bits, options.normal_bits, options.texcoord_bits, options.color_bits})
     if (bits < 1 || bits > 30) throw InvalidInput("quantization bits must be in 1..30");
   switch (format) {
@@ -148,8 +154,8 @@ std::string write_mesh(const Mesh& mesh, Format format, const WriteOptions& opti
     case Format::Ply: return write_ply(mesh);
     case Format::Stl: return write_stl(mesh);
     case Format::Off: return write_off(mesh);
-    case Format::Gltf: return write_gltf(mesh, options, false);
-    case Format::Glb: return write_gltf(mesh, options, true);
+    case Format::Gltf: return write_gltf(nodes, options, false);
+    case Format::Glb: return write_gltf(nodes, options, true);
     default: throw InvalidInput("unknown output format (use .glb, .gltf, .obj, .ply, .off or .stl)");
   }
 }

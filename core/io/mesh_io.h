@@ -5,6 +5,7 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "core/mesh/mesh.h"
 
@@ -47,8 +48,18 @@ struct WriteOptions {
   std::string extras_json;  //!< glTF asset.extras, a JSON object text (the job report)
 };
 
+//! One node of a written scene. glTF keeps each as a node of its own; the other formats
+//! hold the first only.
+struct SceneNode {
+  std::string name;
+  const Mesh* mesh = nullptr;
+  bool overlay = false;  //!< drawn with a translucent material (e.g. error ellipsoids)
+};
+
 //! Encodes a mesh in `format` and returns the bytes.
 std::string write_mesh(const Mesh& mesh, Format format, const WriteOptions& options = {});
+//! Encodes several meshes as nodes of one scene (glTF, GLB); other formats get the first.
+std::string write_scene(const std::vector<SceneNode>& nodes, Format format, const WriteOptions& options = {});
 //! Writes a mesh file, format from the extension, atomically: a temporary file renamed
 //! into place, so no partial file is left behind on failure.
 void write_mesh_file(const Mesh& mesh, const std::string& path, const WriteOptions& options = {});

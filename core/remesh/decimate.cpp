@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <Eigen/Cholesky>
+#include <numbers>
 #include <queue>
 
 #include "core/mesh/errors.h"
@@ -132,8 +134,22 @@ class Decimator {
     for (Index f = 0; f < F; ++f)
       for (Index v : tri_[f]) vf_[v].push_back(f);
     version_.assign(V, 0);
+    if (opt_.cost == CollapseCost::View) {
+      // Normalisers of the view heuristic, from the input.
+      for (Index v = 0; v < V; ++v) {
+        max_eye_ = std::max(max_eye_, (P_[v] - opt_.eye).norm());
+        max_len_ = std::max(max_len_, mean_edge(v));
+      }
+      if (!(max_eye_ > 0)) max_eye_ = 1;
+      if (!(max_len_ > 0)) max_len_ = 1;
+    }
+    std::vector<Candidate> initial;
+    initial.reserve(hm.num_edges());
     for (Index h = 0; h < hm.num_halfedges(); ++h)
-      if (hm.from(h) < hm.to(h)) push(hm.from(h), hm.to(h));
+      if (hm.from(h) < hm.to(h)) {
+        if (auto c = candidate(hm.from(h), hm.to(h))) initial.push_back(*c);
+      }
+    heap_ = std::priority_queue<Candidate>(std::less<Candidate>(), std::move(initial));
   }
 
   DecimateResult run(Progress& progress) {
@@ -150,11 +166,12 @@ class Decimator {
       const Candidate c = heap_.top();
       heap_.pop();
       if (c.vu != version_[c.u] || c.vv != version_[c.v]) continue;  // stale
-      if (c.cost > max_cost) break;
+      if (opt_.cost == CollapseCost::Quadric && c.cost > max_cost) break;
       Index keep, gone;
       Vec3d pos;
       double cost;
       if (!target_of(c.u, c.v, keep, gone, pos, cost)) continue;
+      if (cost > max_cost) continue;  // (view order: a later, cheaper one may still fit)
       if (!valid(gone, keep, pos)) continue;
       collapse(gone, keep, pos);
       ++collapses;
@@ -176,6 +193,7 @@ class Decimator {
     r.report.max_error = err_max;
     r.report.mean_error = collapses ? err_sum / double(collapses) : 0;
     r.report.reached_target = (opt_.target_faces || opt_.target_ratio) ? alive_faces_ <= target : true;
+    if (opt_.quadric_ellipsoids > 0) r.ellipsoids = ellipsoids(opt_.quadric_ellipsoids);
     return r;
   }
 
@@ -400,12 +418,71 @@ class Decimator {
     for (Index w : nkeep_) push(std::min(keep, w), std::max(keep, w));
   }
 
-  void push(Index u, Index v) {
+  double mean_edge(Index v) const {
+    double sum = 0;
+    std::size_t n = 0;
+    for (Index f : vf_[v])
+      for (Index w : tri_[f])
+        if (w != v) {
+          sum += (P_[w] - P_[v]).norm();
+          ++n;
+        }
+    return n ? sum / double(n) : 0.0;
+  }
+  double view_priority(Index v) const {
+    return -(P_[v] - opt_.eye).norm() / max_eye_ + mean_edge(v) / max_len_;
+  }
+
+  std::optional<Candidate> candidate(Index u, Index v) const {
     Index keep, gone;
     Vec3d pos;
     double cost;
-    if (!target_of(u, v, keep, gone, pos, cost)) return;
-    heap_.push({std::max(0.0, cost), u, v, version_[u], version_[v]});
+    if (!target_of(u, v, keep, gone, pos, cost)) return std::nullopt;
+    double priority = std::max(0.0, cost);
+    if (opt_.cost == CollapseCost::View) priority = view_priority(gone);
+    return Candidate{priority, u, v, version_[u], version_[v]};
+  }
+  void push(Index u, Index v) {
+    if (auto c = candidate(u, v)) heap_.push(*c);
+  }
+
+  // The N output vertices with the largest quadric error, with their quadrics' ellipsoids.
+  std::vector<ErrorEllipsoid> ellipsoids(std::size_t n) const {
+    std::vector<std::pair<double, Index>> order;
+    std::vector<char> used(P_.size(), 0);
+    for (Index f = 0; f < tri_.size(); ++f)
+      if (alive_[f])
+        for (Index v : tri_[f]) used[v] = 1;
+    for (Index v = 0; v < P_.size(); ++v)
+      if (used[v]) order.emplace_back(std::max(0.0, Q_[v].eval(P_[v])), v);
+    n = std::min(n, order.size());
+    std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(n), order.end(), std::greater<>());
+    std::vector<ErrorEllipsoid> out;
+    double largest = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Quadric& q = Q_[order[i].second];
+      Eigen::Matrix3d A;
+      A << q.q[0], q.q[1], q.q[2], q.q[1], q.q[4], q.q[5], q.q[2], q.q[5], q.q[7];
+      // Flat regions make A singular (no constraint along the surface): regularise.
+      A += Eigen::Matrix3d::Identity() * (1e-3 * A.trace() + 1e-12);
+      Eigen::LLT<Eigen::Matrix3d> llt(A);
+      if (llt.info() != Eigen::Success) continue;
+      // x = c + L^{-T} u maps the unit sphere onto (x − c)ᵀ A (x − c) = 1.
+      const Eigen::Matrix3d axes = llt.matrixU().solve(Eigen::Matrix3d::Identity());
+      ErrorEllipsoid e;
+      e.center = P_[order[i].second];
+      e.axes = axes;
+      e.error = std::sqrt(order[i].first);
+      largest = std::max(largest, axes.colwise().norm().maxCoeff());
+      out.push_back(e);
+    }
+    // One scale for all, so their sizes compare: the largest semi-axis is 5% of the extent.
+    BoundingBox box;
+    for (Index v = 0; v < P_.size(); ++v)
+      if (used[v]) box.add(P_[v]);
+    const double scale = largest > 0 ? 0.05 * box.diagonal().norm() / largest : 1.0;
+    for (auto& e : out) e.axes *= scale;
+    return out;
   }
 
   Mesh output() const {
@@ -459,9 +536,36 @@ class Decimator {
   std::vector<Vec4f> col_values_;
   std::priority_queue<Candidate> heap_;
   std::vector<Index> opposite_, ngone_, nkeep_;
+  double max_eye_ = 0, max_len_ = 0;
 };
 
 }  // namespace
+
+Mesh ellipsoid_mesh(const std::vector<ErrorEllipsoid>& ellipsoids, int segments) {
+  Mesh m;
+  const int rings = std::max(3, segments / 2), seg = std::max(3, segments);
+  for (const ErrorEllipsoid& e : ellipsoids) {
+    const Index base = static_cast<Index>(m.positions.size());
+    for (int i = 0; i <= rings; ++i) {
+      const double th = std::numbers::pi * i / rings;
+      for (int j = 0; j < seg; ++j) {
+        const double ph = 2 * std::numbers::pi * j / seg;
+        const Vec3d u(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th));
+        m.positions.push_back((e.center + e.axes * u).cast<float>());
+      }
+    }
+    auto at = [&](int i, int j) { return static_cast<Index>(base + i * seg + (j % seg)); };
+    const bool flip = e.axes.determinant() < 0;
+    for (int i = 0; i < rings; ++i)
+      for (int j = 0; j < seg; ++j) {
+        Index a = at(i, j), b = at(i + 1, j), c = at(i + 1, j + 1), d = at(i, j + 1);
+        if (flip) std::swap(b, d);
+        if (i > 0) m.add_face({a, b, d});
+        if (i + 1 < rings) m.add_face({b, c, d});
+      }
+  }
+  return m;
+}
 
 DecimateResult decimate(const Mesh& mesh, const DecimateOptions& options, Progress& progress) {
   if (!options.target_faces && !options.target_ratio && !options.max_error)

@@ -27,6 +27,11 @@
 namespace facet {
 
 enum class Placement { Optimal, Midpoint, Endpoint };
+//! Which collapses go first: the cheapest by quadric error, or by the view-dependent
+//! heuristic of the seed labs: priority = −(distance to the eye) / (largest such distance)
+//! + (mean edge length at the vertex) / (largest such length), so vertices far from the
+//! camera and in dense regions go first and detail stays where the camera looks.
+enum class CollapseCost { Quadric, View };
 
 struct DecimateOptions {
   std::optional<double> target_ratio;      //!< faces to keep, as a fraction of the input (0, 1]
@@ -35,6 +40,9 @@ struct DecimateOptions {
   bool preserve_boundary = false;          //!< boundary vertices never move (locked)
   Placement placement = Placement::Optimal;
   bool prevent_flips = true;               //!< reject collapses that turn a face by more than ~80°
+  CollapseCost cost = CollapseCost::Quadric;
+  Vec3d eye = Vec3d::Zero();               //!< camera position for CollapseCost::View, model units
+  std::size_t quadric_ellipsoids = 0;      //!< return the N vertices with the largest error and their ellipsoids
   double boundary_weight = 10;             //!< weight of the boundary constraint planes
 };
 
@@ -48,10 +56,23 @@ struct DecimateReport {
   bool reached_target = false;
 };
 
+//! The error quadric of an output vertex as an ellipsoid {x : (x − c)ᵀ A (x − c) = s²}: the
+//! Cholesky factor A = L Lᵀ (regularised where A is singular) gives the axes.
+struct ErrorEllipsoid {
+  Vec3d center;
+  Eigen::Matrix3d axes;  //!< columns: the semi-axes, model units
+  double error = 0;      //!< quadric error at the vertex, model units
+};
+
 struct DecimateResult {
   Mesh mesh;
   DecimateReport report;
+  std::vector<ErrorEllipsoid> ellipsoids;  //!< largest error first, quadric_ellipsoids of them
 };
+
+//! Triangle mesh of ellipsoids (each a UV sphere of `segments` around, mapped by its axes),
+//! for showing them beside the decimated mesh.
+Mesh ellipsoid_mesh(const std::vector<ErrorEllipsoid>& ellipsoids, int segments = 12);
 
 //! Decimates `mesh` (polygons are triangulated first) until the first of target_faces,
 //! target_ratio or max_error stops it. Throws InvalidInput when none is given.

@@ -35,7 +35,7 @@ const char* kUsage =
     "  facet convert IN OUT [--no-draco] [--no-normals] [--position-bits N]\n"
     "                                             re-encode; the format follows OUT's extension\n"
     "  facet decimate IN OUT (--ratio R | --faces N | --max-error E) [--preserve-boundary]\n"
-    "                [--placement optimal|midpoint|endpoint]\n"
+    "                [--placement optimal|midpoint|endpoint] [--cost quadric|view --eye X,Y,Z] [--ellipsoids N]\n"
     "                                             quadric error metric edge collapse\n"
     "  facet job-types [--json]                   list job types and their parameter schemas\n"
     "  facet version\n"
@@ -72,6 +72,31 @@ Args parse_args(int argc, char** argv, int first) {
     else if (s == "--no-normals") a.no_normals = true;
     else if (s == "--preserve-boundary") a.params["preserve_boundary"] = true;
     else if (s == "--placement") a.params["placement"] = value();
+    else if (s == "--cost") a.params["cost"] = value();
+    else if (s == "--ellipsoids") {
+      const std::string v = value();
+      if (v.empty() || v.find_first_not_of("0123456789") != std::string::npos) throw UsageError("--ellipsoids needs a count, got '" + v + "'");
+      a.params["quadric_ellipsoids"] = std::stoll(v);
+    } else if (s == "--eye") {
+      const std::string v = value();
+      jobs::json eye = jobs::json::array();
+      std::size_t start = 0;
+      try {
+        while (start <= v.size()) {
+          const std::size_t comma = v.find(',', start);
+          const std::string part = v.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+          std::size_t used = 0;
+          eye.push_back(std::stod(part, &used));
+          if (used != part.size()) throw std::invalid_argument(part);
+          if (comma == std::string::npos) break;
+          start = comma + 1;
+        }
+      } catch (const std::exception&) {
+        throw UsageError("--eye needs X,Y,Z, got '" + v + "'");
+      }
+      if (eye.size() != 3) throw UsageError("--eye needs X,Y,Z, got '" + v + "'");
+      a.params["eye"] = eye;
+    }
     else if (s == "--ratio" || s == "--faces" || s == "--max-error") {
       const std::string v = value();
       const char* key = s == "--ratio" ? "target_ratio" : s == "--faces" ? "target_faces" : "max_error";
@@ -147,9 +172,8 @@ int execute(const json& doc, const std::string& source, const std::filesystem::p
   std::optional<std::uintmax_t> bytes;
   if (!args.out.empty()) {
     if (!result.mesh) throw UsageError("a " + spec.type->name + " job makes no mesh to write to " + args.out);
-    io::WriteOptions w = result.write;
-    w.extras_json = json{{"facet", {{"type", spec.type->name}, {"report", result.report}}}}.dump();
-    io::write_mesh_file(*result.mesh, args.out, w);
+    io::write_file_atomic(args.out, jobs::encode_result(result, io::format_from_path(args.out),
+                                                        json{{"facet", {{"type", spec.type->name}, {"report", result.report}}}}.dump()));
     rec.result_mesh = args.out;
     bytes = std::filesystem::file_size(args.out);
   }

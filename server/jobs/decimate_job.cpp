@@ -20,12 +20,20 @@ json decimate_schema() {
        {"preserve_boundary", bool_param(d.preserve_boundary, "Keep boundary vertices where they are.")},
        {"placement", enum_param({"optimal", "midpoint", "endpoint"}, "optimal",
                                 "Where a collapsed edge goes: the quadric's minimiser (with a search along the edge when it is singular), the midpoint, or the better end.")},
-       {"prevent_flips", bool_param(d.prevent_flips, "Reject collapses that turn a face by more than about 80 degrees.")}});
+       {"prevent_flips", bool_param(d.prevent_flips, "Reject collapses that turn a face by more than about 80 degrees.")},
+       {"cost", enum_param({"quadric", "view"}, "quadric",
+                           "Order of collapses: quadric error, or view-dependent (far from eye and dense first) so detail stays where the camera looks.")},
+       {"eye", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}, {"default", {d.eye.x(), d.eye.y(), d.eye.z()}},
+                {"description", "Camera position for cost view, model units."}}},
+       {"quadric_ellipsoids", int_param(0, 0, 100000, "Add a node with the error ellipsoids of the N vertices with the largest quadric error.")}});
 }
 
 std::vector<ParamError> check_decimate(const json& p) {
-  if (p.contains("target_ratio") || p.contains("target_faces") || p.contains("max_error")) return {};
-  return {{"", "give at least one of target_ratio, target_faces and max_error"}};
+  std::vector<ParamError> e;
+  if (!p.contains("target_ratio") && !p.contains("target_faces") && !p.contains("max_error"))
+    e.push_back({"", "give at least one of target_ratio, target_faces and max_error"});
+  if (p.value("cost", "quadric") == "view" && !p.contains("eye")) e.push_back({"/eye", "is required with cost view"});
+  return e;
 }
 
 JobResult run_decimate(const Mesh* input, const json& params, Progress& progress) {
@@ -37,6 +45,9 @@ JobResult run_decimate(const Mesh* input, const json& params, Progress& progress
   const std::string placement = params["placement"];
   o.placement = placement == "midpoint" ? Placement::Midpoint : placement == "endpoint" ? Placement::Endpoint : Placement::Optimal;
   o.prevent_flips = params["prevent_flips"];
+  o.cost = params["cost"] == "view" ? CollapseCost::View : CollapseCost::Quadric;
+  o.eye = Vec3d(params["eye"][0].get<double>(), params["eye"][1].get<double>(), params["eye"][2].get<double>());
+  o.quadric_ellipsoids = params["quadric_ellipsoids"].get<std::size_t>();
   DecimateResult r = decimate(*input, o, progress);
   progress.update("measure", 1.0);
   const SurfaceDeviation dev = surface_deviation(*input, r.mesh, /*dense=*/false);  // vertices: an estimate
@@ -53,6 +64,12 @@ JobResult run_decimate(const Mesh* input, const json& params, Progress& progress
                 {"rms", dev.rms},
                 {"hausdorff_relative", diag > 0 ? dev.hausdorff / diag : 0.0},
                 {"bbox_diagonal", diag}};
+  if (!r.ellipsoids.empty()) {
+    json list = json::array();
+    for (const auto& e : r.ellipsoids) list.push_back({{"center", {e.center.x(), e.center.y(), e.center.z()}}, {"error", e.error}});
+    out.report["ellipsoids"] = list;
+    out.overlays.emplace_back("quadric_ellipsoids", ellipsoid_mesh(r.ellipsoids));
+  }
   out.mesh = std::move(r.mesh);
   return out;
 }

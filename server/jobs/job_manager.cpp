@@ -231,9 +231,8 @@ void JobManager::run(const std::shared_ptr<Live>& live) {
     report = result.report;
     if (result.mesh) {
       live->update("encode", 1.0);
-      io::WriteOptions w = result.write;
-      w.extras_json = json{{"facet", {{"job", snapshot.id}, {"type", snapshot.type}, {"report", report}}}}.dump();
-      const std::string bytes = io::write_mesh(*result.mesh, io::Format::Glb, w);
+      const std::string bytes = encode_result(
+          result, io::Format::Glb, json{{"facet", {{"job", snapshot.id}, {"type", snapshot.type}, {"report", report}}}}.dump());
       const std::string tmp = store_.temp_path();
       {
         std::ofstream out(tmp, std::ios::binary);

@@ -17,4 +17,12 @@ json mesh_stats(const Mesh& mesh) {
   return s;
 }
 
+std::string encode_result(const JobResult& result, io::Format format, const std::string& extras_json) {
+  std::vector<io::SceneNode> nodes = {{"facet", &*result.mesh, false}};
+  for (const auto& [name, mesh] : result.overlays) nodes.push_back({name, &mesh, true});
+  io::WriteOptions w = result.write;
+  w.extras_json = extras_json;
+  return io::write_scene(nodes, format, w);
+}
+
 }  // namespace facet::jobs

@@ -19,6 +19,8 @@ namespace facet::jobs {
 
 struct JobResult {
   std::optional<Mesh> mesh;  //!< the result mesh, if the job makes one
+  //! Further nodes of the result scene (glTF only), drawn as translucent overlays.
+  std::vector<std::pair<std::string, Mesh>> overlays;
   json report = json::object();
   io::WriteOptions write;    //!< how the result mesh is to be encoded
 };
@@ -60,6 +62,9 @@ JobSpec parse_job(const json& doc, const JobRegistry& registry = JobRegistry::bu
 
 //! Summary figures of a mesh: counts, bounding box, attributes.
 json mesh_stats(const Mesh& mesh);
+
+//! Encodes a job's result (mesh and overlays) with its write options and `extras_json`.
+std::string encode_result(const JobResult& result, io::Format format, const std::string& extras_json);
 
 // Registration of the built-in types (one line each in registry.cpp).
 void register_analyze_job(JobRegistry& registry);

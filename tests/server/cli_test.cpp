@@ -147,6 +147,13 @@ TEST(Cli, Decimate) {
   const CliRun faces = run("decimate " + data_path("kitten.off") + " " + output_path("kitten_500.obj") + " --faces 500 --preserve-boundary --json");
   ASSERT_EQ(faces.status, 0) << faces.err;
   EXPECT_LE(json::parse(faces.out)["result"]["report"]["faces_out"].get<int>(), 500);
+  const std::string ell = output_path("kitten_view_ellipsoids.glb");
+  const CliRun view = run("decimate " + data_path("kitten.off") + " " + ell + " --ratio 0.2 --cost view --eye 0,0,100 --ellipsoids 8 --json");
+  ASSERT_EQ(view.status, 0) << view.err;
+  EXPECT_EQ(json::parse(view.out)["result"]["report"]["ellipsoids"].size(), 8u);
+  EXPECT_EQ(json::parse(view.out)["params"]["cost"], "view");
+  expect_bad(run("decimate " + data_path("kitten.off") + " " + ell + " --ratio 0.2 --cost view"), "/params/eye: is required");
+  expect_bad(run("decimate " + data_path("kitten.off") + " " + ell + " --ratio 0.2 --eye 1,2"), "--eye needs X,Y,Z");
   expect_bad(run("decimate " + data_path("kitten.off") + " " + output_path("k.glb")), "--ratio");
   expect_bad(run("decimate " + data_path("kitten.off") + " " + output_path("k.glb") + " --ratio 2"), "/params/target_ratio");
   expect_bad(run("decimate " + data_path("kitten.off") + " " + output_path("k.glb") + " --faces x"), "--faces needs a number");

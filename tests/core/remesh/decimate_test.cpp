@@ -231,6 +231,55 @@ TEST(Decimate, MessyInputsReachTheTarget) {
   }
 }
 
+TEST(Decimate, ViewCostKeepsDetailNearTheEye) {
+  const Mesh in = testing::icosphere(4);
+  DecimateOptions o;
+  o.target_ratio = 0.2;
+  o.cost = CollapseCost::View;
+  o.eye = Vec3d(-2, 0, 0);
+  const auto r = run(in, o);
+  std::size_t near = 0, far = 0;
+  for (const Vec3f& p : r.mesh.positions) (p.x() < 0 ? near : far)++;
+  EXPECT_GT(double(near), 1.25 * double(far)) << near << " near the eye, " << far << " away from it";
+  EXPECT_TRUE(report_of(r.mesh).closed);
+  // The quadric order keeps a sphere even.
+  o.cost = CollapseCost::Quadric;
+  const auto q = run(in, o);
+  std::size_t qnear = 0;
+  for (const Vec3f& p : q.mesh.positions) qnear += p.x() < 0;
+  EXPECT_LT(std::abs(double(qnear) / q.mesh.num_vertices() - 0.5), 0.1);
+}
+
+TEST(Decimate, QuadricEllipsoids) {
+  const Mesh in = io::read_mesh_file(data_path("fandisk.obj"));
+  DecimateOptions o;
+  o.target_ratio = 0.1;
+  o.quadric_ellipsoids = 12;
+  const auto r = run(in, o);
+  ASSERT_EQ(r.ellipsoids.size(), 12u);
+  std::set<std::array<float, 3>> vertices;
+  for (const Vec3f& p : r.mesh.positions) vertices.insert({p.x(), p.y(), p.z()});
+  for (std::size_t i = 0; i < r.ellipsoids.size(); ++i) {
+    const auto& e = r.ellipsoids[i];
+    if (i > 0) {
+      EXPECT_LE(e.error, r.ellipsoids[i - 1].error);  // largest first
+    }
+    EXPECT_TRUE(vertices.count({float(e.center.x()), float(e.center.y()), float(e.center.z())})) << "placed at a vertex";
+    EXPECT_TRUE(e.axes.allFinite());
+    EXPECT_GT(std::abs(e.axes.determinant()), 0);
+  }
+  const Mesh shapes = ellipsoid_mesh(r.ellipsoids);
+  EXPECT_GT(shapes.num_faces(), 12u * 20);
+  const auto rep = report_of(shapes);
+  EXPECT_EQ(rep.shells, 12u);
+  EXPECT_GT(rep.volume, 0);  // outward faces
+  // As a second node of the GLB, skipped when the file is read back as a mesh.
+  const std::string glb = io::write_scene({{"facet", &r.mesh, false}, {"quadric_ellipsoids", &shapes, true}}, io::Format::Glb);
+  io::write_file_atomic(testing::output_path("fandisk_ellipsoids.glb"), glb);
+  EXPECT_NE(glb.find("\"overlay\":true"), std::string::npos);
+  EXPECT_EQ(io::read_mesh(glb, io::Format::Glb, "e.glb").num_faces(), r.mesh.num_faces());
+}
+
 TEST(Decimate, PlacementsAndBadOptions) {
   const Mesh in = testing::icosphere(3);
   for (Placement p : {Placement::Optimal, Placement::Midpoint, Placement::Endpoint}) {
