@@ -134,6 +134,8 @@ class Decimator {
     for (Index f = 0; f < F; ++f)
       for (Index v : tri_[f]) vf_[v].push_back(f);
     version_.assign(V, 0);
+    mark_.assign(V, 0);
+    seen_.assign(V, 0);
     if (opt_.cost == CollapseCost::View) {
       // Normalisers of the view heuristic, from the input.
       for (Index v = 0; v < V; ++v) {
@@ -262,21 +264,18 @@ class Decimator {
     if (opposite_.empty() || opposite_.size() > 2) return false;
     if (opposite_.size() == 2 && boundary_[gone] && boundary_[keep]) return false;  // would pinch
     // Link condition: the common neighbours are exactly the opposite vertices.
-    ngone_.clear();
-    nkeep_.clear();
-    for (Index f : vf_[gone])
-      for (Index w : tri_[f])
-        if (w != gone) ngone_.push_back(w);
+    if (++stamp_ == 0) {
+      std::fill(mark_.begin(), mark_.end(), 0);
+      std::fill(seen_.begin(), seen_.end(), 0);
+      stamp_ = 1;
+    }
     for (Index f : vf_[keep])
-      for (Index w : tri_[f])
-        if (w != keep) nkeep_.push_back(w);
-    std::sort(ngone_.begin(), ngone_.end());
-    ngone_.erase(std::unique(ngone_.begin(), ngone_.end()), ngone_.end());
-    std::sort(nkeep_.begin(), nkeep_.end());
-    nkeep_.erase(std::unique(nkeep_.begin(), nkeep_.end()), nkeep_.end());
+      for (Index w : tri_[f]) mark_[w] = stamp_;
     std::size_t common = 0;
-    for (Index w : ngone_)
-      if (w != keep && std::binary_search(nkeep_.begin(), nkeep_.end(), w)) {
+    for (Index f : vf_[gone])
+      for (Index w : tri_[f]) {
+        if (w == gone || w == keep || mark_[w] != stamp_ || seen_[w] == stamp_) continue;
+        seen_[w] = stamp_;
         if (std::find(opposite_.begin(), opposite_.end(), w) == opposite_.end()) return false;
         ++common;
       }
@@ -535,8 +534,10 @@ class Decimator {
   std::vector<Vec2f> tex_values_;
   std::vector<Vec4f> col_values_;
   std::priority_queue<Candidate> heap_;
-  std::vector<Index> opposite_, ngone_, nkeep_;
+  std::vector<Index> opposite_, nkeep_;
   double max_eye_ = 0, max_len_ = 0;
+  std::vector<std::uint32_t> mark_, seen_;  // per-vertex stamps for the link condition
+  std::uint32_t stamp_ = 0;
 };
 
 }  // namespace
