@@ -259,6 +259,31 @@ TEST(Api, CancelQueuedAndRunningJobs) {
   expect_problem(s.client->Get(("/v1/jobs/" + queued["id"].get<std::string>() + "/result").c_str()), 409);
 }
 
+TEST(Api, SeveralListenersFollowOneJob) {
+  http::ServerOptions o;
+  o.workers = 1;
+  TestServer s("listeners", o);
+  const std::string mesh = upload(*s.client, big_mesh(), "?format=ply");
+  const json job = submit(*s.client, {{"type", "analyze"}, {"input", {{"mesh", mesh}}}});
+  std::vector<std::string> streams(3);
+  std::vector<std::thread> listeners;
+  for (auto& stream : streams)
+    listeners.emplace_back([&] {
+      httplib::Client c("127.0.0.1", s.port);
+      c.set_read_timeout(60);
+      c.Get(("/v1/jobs/" + job["id"].get<std::string>() + "/events").c_str(), [&](const char* d, std::size_t n) {
+        stream.append(d, n);
+        return true;
+      });
+    });
+  for (auto& t : listeners) t.join();
+  for (const auto& stream : streams) {
+    EXPECT_NE(stream.find("\"status\":\"running\""), std::string::npos) << stream.substr(0, 400);
+    EXPECT_NE(stream.find("\"status\":\"succeeded\""), std::string::npos);
+    EXPECT_GE(std::count(stream.begin(), stream.end(), '\n'), 6);  // several progress events
+  }
+}
+
 TEST(Api, RunTimeLimitFailsTheJob) {
   http::ServerOptions o;
   o.limits.max_job_seconds = 0.05;
