@@ -36,6 +36,29 @@ void pad4(std::string& s, char c) {
   while (s.size() % 4) s.push_back(c);
 }
 
+// A GLB container: the 12-byte header, the JSON chunk (padded with spaces) and, when `bin`
+// is given, the BIN chunk (the caller pads it). With `bin_is_chunk`, `bin` is a whole BIN chunk
+// (header included) to copy as it is.
+std::string glb_container(std::string js, std::string_view bin, bool bin_is_chunk) {
+  pad4(js, ' ');
+  std::string out;
+  auto put32 = [&](std::uint32_t x) { out.append(reinterpret_cast<const char*>(&x), 4); };
+  const std::size_t bin_size = bin.empty() ? 0 : (bin_is_chunk ? bin.size() : 8 + bin.size());
+  out.reserve(20 + js.size() + bin_size);
+  out += "glTF";
+  put32(2);
+  put32(static_cast<std::uint32_t>(20 + js.size() + bin_size));
+  put32(static_cast<std::uint32_t>(js.size()));
+  out += "JSON";
+  out += js;
+  if (!bin.empty() && !bin_is_chunk) {
+    put32(static_cast<std::uint32_t>(bin.size()));
+    out += std::string("BIN\0", 4);
+  }
+  out += bin;
+  return out;
+}
+
 int num_components(int type) {
   switch (type) {
     case TINYGLTF_TYPE_SCALAR: return 1;
@@ -303,19 +326,9 @@ std::optional<std::string> without_draco_indices(std::string_view data, bool bin
       }
   }
   if (!changed) return std::nullopt;
-  std::string out_json = doc.dump();
-  if (!binary) return out_json;
-  pad4(out_json, ' ');
-  std::string out = "glTF";
-  auto put32 = [&](std::uint32_t x) { out.append(reinterpret_cast<const char*>(&x), 4); };
-  put32(2);
-  put32(static_cast<std::uint32_t>(20 + out_json.size() + rest.size()));
-  put32(static_cast<std::uint32_t>(out_json.size()));
-  out += "JSON";
-  out += out_json;
-  out += rest;
   (void)name;
-  return out;
+  if (!binary) return doc.dump();
+  return glb_container(doc.dump(), rest, /*bin_is_chunk=*/true);
 }
 
 }  // namespace
@@ -645,22 +658,7 @@ std::string write_gltf(const std::vector<SceneNode>& nodes, const WriteOptions& 
     w.doc["buffers"] = json::array({{{"byteLength", w.bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(w.bin)}}});
     return w.doc.dump(1) + "\n";
   }
-  std::string js = w.doc.dump();
-  pad4(js, ' ');
-  std::string out;
-  auto put32 = [&](std::uint32_t x) { out.append(reinterpret_cast<const char*>(&x), 4); };
-  const std::uint32_t total = static_cast<std::uint32_t>(12 + 8 + js.size() + 8 + w.bin.size());
-  out.reserve(total);
-  out += "glTF";
-  put32(2);
-  put32(total);
-  put32(static_cast<std::uint32_t>(js.size()));
-  out += "JSON";
-  out += js;
-  put32(static_cast<std::uint32_t>(w.bin.size()));
-  out += std::string("BIN\0", 4);
-  out += w.bin;
-  return out;
+  return glb_container(w.doc.dump(), w.bin, /*bin_is_chunk=*/false);
 }
 
 }  // namespace facet::io

@@ -108,6 +108,14 @@ json wait_for(httplib::Client& c, const std::string& id, double seconds = 60) {
   return rec;
 }
 
+// Polls until the job runs (or 2.5 s pass).
+void wait_running(httplib::Client& c, const std::string& id) {
+  for (int i = 0; i < 500; ++i) {
+    if (body(c.Get(("/v1/jobs/" + id).c_str()))["status"] == "running") return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+
 const std::string& big_mesh() {  // 1.3 M triangles as binary PLY: a job on it runs a second or more
   static const std::string bytes = io::write_mesh(testing::icosphere(8), io::Format::Ply);
   return bytes;
@@ -245,10 +253,7 @@ TEST(Api, CancelQueuedAndRunningJobs) {
   ASSERT_EQ(dq->status, 202);
   EXPECT_EQ(body(dq)["status"], "cancelled");
   // Wait until the first one runs, then cancel it: it must end cancelled within a second.
-  for (int i = 0; i < 500; ++i) {
-    if (body(s.client->Get(("/v1/jobs/" + running["id"].get<std::string>()).c_str()))["status"] == "running") break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  wait_running(*s.client, running["id"]);
   const auto t0 = Clock::now();
   auto dr = s.client->Delete(("/v1/jobs/" + running["id"].get<std::string>()).c_str());
   ASSERT_EQ(dr->status, 202) << dr->body;
@@ -482,10 +487,7 @@ TEST(Api, SurvivesSigkillMidJob) {
   const std::string mesh_before = c.Get(("/v1/meshes/" + small + "/file?format=obj").c_str())->body;
   const std::string big = upload(c, big_mesh(), "?format=ply");
   const json slow = submit(c, {{"type", "analyze"}, {"input", {{"mesh", big}}}});
-  for (int i = 0; i < 500; ++i) {
-    if (body(c.Get(("/v1/jobs/" + slow["id"].get<std::string>()).c_str()))["status"] == "running") break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  wait_running(c, slow["id"]);
   ::kill(pid, SIGKILL);
   ::waitpid(pid, nullptr, 0);
   pid = start_child(data, port);
@@ -511,10 +513,7 @@ TEST(Api, SigtermRequeuesRunningJobs) {
   c.set_connection_timeout(5);
   const std::string big = upload(c, big_mesh(), "?format=ply");
   const json slow = submit(c, {{"type", "analyze"}, {"input", {{"mesh", big}}}});
-  for (int i = 0; i < 500; ++i) {
-    if (body(c.Get(("/v1/jobs/" + slow["id"].get<std::string>()).c_str()))["status"] == "running") break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  wait_running(c, slow["id"]);
   ::kill(pid, SIGTERM);
   int status = 0;
   ::waitpid(pid, &status, 0);
