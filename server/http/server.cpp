@@ -93,6 +93,16 @@ std::optional<double> query_number(const httplib::Request& req, const char* key)
   }
 }
 
+// ?format=, or `fallback` when it is absent.
+io::Format query_format(const httplib::Request& req, io::Format fallback) {
+  if (!req.has_param("format")) return fallback;
+  const io::Format f = io::parse_format(req.get_param_value("format"));
+  if (f == io::Format::Unknown)
+    throw HttpError(400, "Bad query parameter", "format must be glb, gltf, obj, ply, off or stl",
+                    json::array({{{"pointer", "?format"}, {"message", "unknown format"}}}));
+  return f;
+}
+
 bool query_bool(const httplib::Request& req, const char* key, bool def) {
   if (!req.has_param(key)) return def;
   const std::string v = req.get_param_value(key);
@@ -297,13 +307,8 @@ struct Server::Impl {
   }
 
   void upload(const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
-    io::Format f = io::Format::Unknown;
-    if (req.has_param("format")) {
-      f = io::parse_format(req.get_param_value("format"));
-      if (f == io::Format::Unknown)
-        throw HttpError(400, "Bad query parameter", "format must be obj, ply, stl, off, gltf or glb",
-                        json::array({{{"pointer", "?format"}, {"message", "unknown format"}}}));
-    } else if (req.has_header("Content-Type")) {
+    io::Format f = query_format(req, io::Format::Unknown);
+    if (!req.has_param("format") && req.has_header("Content-Type")) {
       f = format_of_content_type(req.get_header_value("Content-Type"));
     }
     // Stream the body to a temporary file of the store, hashing as it goes.
@@ -350,13 +355,7 @@ struct Server::Impl {
   }
 
   void send_mesh(const httplib::Request& req, httplib::Response& res, const jobs::MeshRecord& m) {
-    io::Format want = io::Format::Glb;
-    if (req.has_param("format")) {
-      want = io::parse_format(req.get_param_value("format"));
-      if (want == io::Format::Unknown)
-        throw HttpError(400, "Bad query parameter", "format must be glb, gltf, obj, ply, off or stl",
-                        json::array({{{"pointer", "?format"}, {"message", "unknown format"}}}));
-    }
+    const io::Format want = query_format(req, io::Format::Glb);
     const bool draco = query_bool(req, "draco", true);
     const io::Format have = io::parse_format(m.format);
     const std::string path = store->blob_path(m.sha256);
