@@ -60,9 +60,9 @@ struct Candidate {
 class Decimator {
  public:
   Decimator(const Mesh& input, const DecimateOptions& o) : opt_(o) {
-    tri_mesh_ = triangulate(input);
+    const Mesh tri = triangulate(input);  // needed only here: not kept for the whole run
     RepairReport repair;
-    const HalfedgeMesh hm = HalfedgeMesh::build(tri_mesh_, &repair);
+    const HalfedgeMesh hm = HalfedgeMesh::build(tri, &repair);
     const std::size_t V = hm.num_vertices(), F = hm.num_faces();
     P_.resize(V);
     for (Index v = 0; v < V; ++v) P_[v] = hm.position(v).cast<double>();
@@ -72,21 +72,21 @@ class Decimator {
     boundary_.assign(V, 0);
     locked_.assign(V, 0);
     for (Index v = 0; v < V; ++v) boundary_[v] = hm.is_boundary_vertex(v);
-    has_tex_ = !tri_mesh_.texcoords.empty();
-    has_col_ = !tri_mesh_.colors.empty();
+    has_tex_ = !tri.texcoords.empty();
+    has_col_ = !tri.colors.empty();
     if (has_tex_) tex_.resize(3 * F);
     if (has_col_) col_.resize(3 * F);
-    tex_values_ = tri_mesh_.texcoords.values;
-    col_values_ = tri_mesh_.colors.values;
+    tex_values_ = tri.texcoords.values;
+    col_values_ = tri.colors.values;
     for (Index f = 0; f < F; ++f) {
       const Index input_face = hm.face_origin(f);
       for (int k = 0; k < 3; ++k) {
         const Index h = hm.face_halfedge(f) + k;
         tri_[f][k] = hm.from(h);
-        const Index ic = tri_mesh_.face_offsets[input_face] + k;
-        const Index iv = tri_mesh_.corners[ic];
-        if (has_tex_) tex_[3 * f + k] = tri_mesh_.texcoords.per_corner() ? tri_mesh_.texcoords.indices[ic] : iv;
-        if (has_col_) col_[3 * f + k] = tri_mesh_.colors.per_corner() ? tri_mesh_.colors.indices[ic] : iv;
+        const Index ic = tri.face_offsets[input_face] + k;
+        const Index iv = tri.corners[ic];
+        if (has_tex_) tex_[3 * f + k] = tri.texcoords.per_corner() ? tri.texcoords.indices[ic] : iv;
+        if (has_col_) col_[3 * f + k] = tri.colors.per_corner() ? tri.colors.indices[ic] : iv;
       }
     }
     // Plane quadrics, and constraint planes along the boundary.
@@ -521,7 +521,6 @@ class Decimator {
   }
 
   DecimateOptions opt_;
-  Mesh tri_mesh_;
   std::vector<Vec3d> P_;
   std::vector<std::array<Index, 3>> tri_;
   std::vector<char> alive_, boundary_, locked_, seam_;
