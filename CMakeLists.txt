@@ -13,6 +13,7 @@ option(FACET_TESTS "Build the test suite" ON)
 option(FACET_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(FACET_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(FACET_BENCH "Build the benchmarks (needs the peer libraries)" OFF)
+option(FACET_REFERENCE "Build the reference-output generators (needs OpenSubdiv)" OFF)
 
 add_compile_options(-Wall -Wextra)
 if(FACET_FUZZ)
@@ -48,6 +49,7 @@ add_library(facet_core STATIC
   core/analysis/analyze.cpp
   core/analysis/distance.cpp
   core/remesh/decimate.cpp
+  core/remesh/subdivide.cpp
 )
 target_link_libraries(facet_core PUBLIC Eigen3::Eigen)
 
@@ -116,4 +118,7 @@ if(FACET_FUZZ)
 endif()
 if(FACET_BENCH)
   add_subdirectory(bench)
+endif()
+if(FACET_REFERENCE)
+  add_subdirectory(tests/reference)
 endif()

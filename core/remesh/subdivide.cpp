@@ -1,0 +1,436 @@
+#include "core/remesh/subdivide.h"
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "core/mesh/errors.h"
+
+namespace facet {
+namespace {
+
+// One level of the refinement: faces, their edges, and edge valences. Faces are given by
+// `offsets` unless every face has `face_size` corners (after one level, always).
+struct Level {
+  std::size_t num_vertices = 0;
+  std::size_t face_size = 0;
+  std::vector<Index> offsets;         // F+1 when face_size == 0
+  std::vector<Index> fverts;          // the vertex of each corner
+  std::vector<Index> fedges;          // per corner: the edge to the next corner
+  std::vector<Index> everts;          // two per edge, in the order it was first met
+  std::vector<std::uint8_t> enfaces;  // faces per edge, saturating at 255
+
+  std::size_t num_faces() const {
+    return face_size ? fverts.size() / face_size : offsets.size() - 1;
+  }
+  std::size_t num_edges() const { return enfaces.size(); }
+  Index begin(std::size_t f) const { return face_size ? Index(f * face_size) : offsets[f]; }
+  Index end(std::size_t f) const { return face_size ? Index((f + 1) * face_size) : offsets[f + 1]; }
+  // An edge with other than two faces is infinitely sharp (boundary or non-manifold).
+  bool sharp(Index e) const { return enfaces[e] != 2; }
+};
+
+// Edges in order of first appearance over the corners, through an open-addressing table.
+void build_edges(Level& level) {
+  const std::size_t C = level.fverts.size();
+  std::size_t cap = 16;
+  while (cap < 2 * C) cap <<= 1;
+  constexpr std::uint64_t kEmpty = ~std::uint64_t(0);
+  std::vector<std::uint64_t> keys(cap, kEmpty);
+  std::vector<Index> slots(cap);
+  level.fedges.resize(C);
+  level.everts.clear();
+  level.enfaces.clear();
+  level.everts.reserve(C);
+  level.enfaces.reserve(C / 2 + 1);
+  for (std::size_t f = 0; f < level.num_faces(); ++f) {
+    const Index b = level.begin(f), e = level.end(f);
+    for (Index c = b; c < e; ++c) {
+      const Index u = level.fverts[c], v = level.fverts[c + 1 == e ? b : c + 1];
+      const std::uint64_t key = (std::uint64_t(std::min(u, v)) << 32) | std::max(u, v);
+      std::size_t s = std::size_t((key * 0x9E3779B97F4A7C15ull) >> 20) & (cap - 1);
+      while (keys[s] != kEmpty && keys[s] != key) s = (s + 1) & (cap - 1);
+      if (keys[s] == kEmpty) {
+        keys[s] = key;
+        slots[s] = Index(level.enfaces.size());
+        level.everts.push_back(u);
+        level.everts.push_back(v);
+        level.enfaces.push_back(0);
+      }
+      const Index edge = slots[s];
+      level.fedges[c] = edge;
+      if (level.enfaces[edge] < 255) ++level.enfaces[edge];
+    }
+  }
+}
+
+// Per-vertex sums over incident edges that every vertex rule needs.
+struct VertexSums {
+  std::vector<Vec3d> all;    // other ends of all edges (Catmull–Clark adds the face points)
+  std::vector<Vec3d> sharp;  // other ends of the sharp edges
+  std::vector<std::uint32_t> valence, sharp_valence;
+};
+
+VertexSums vertex_sums(const Level& L, const std::vector<Vec3d>& P) {
+  VertexSums s;
+  const std::size_t V = L.num_vertices;
+  s.all.assign(V, Vec3d::Zero());
+  s.sharp.assign(V, Vec3d::Zero());
+  s.valence.assign(V, 0);
+  s.sharp_valence.assign(V, 0);
+  for (std::size_t e = 0; e < L.num_edges(); ++e) {
+    const Index a = L.everts[2 * e], b = L.everts[2 * e + 1];
+    s.all[a] += P[b];
+    s.all[b] += P[a];
+    ++s.valence[a];
+    ++s.valence[b];
+    if (L.sharp(Index(e))) {
+      s.sharp[a] += P[b];
+      s.sharp[b] += P[a];
+      ++s.sharp_valence[a];
+      ++s.sharp_valence[b];
+    }
+  }
+  return s;
+}
+
+// The crease rule for a vertex with two sharp edges, and the corner rule for more; nullptr
+// leaves the vertex to the smooth rule of the scheme.
+inline bool sharp_vertex_rule(const VertexSums& s, Index v, const Vec3d& p, Vec3d& out) {
+  if (s.sharp_valence[v] == 2) {
+    out = (6.0 * p + s.sharp[v]) / 8.0;
+    return true;
+  }
+  if (s.sharp_valence[v] > 2 || s.valence[v] == 0) {
+    out = p;
+    return true;
+  }
+  return false;
+}
+
+// Catmull–Clark positions: vertices [0, V), face points [V, V+F), edge points [V+F, V+F+E).
+void catmark_points(const Level& L, const std::vector<Vec3d>& P, std::vector<Vec3d>& Q) {
+  const std::size_t V = L.num_vertices, F = L.num_faces(), E = L.num_edges();
+  Q.assign(V + F + E, Vec3d::Zero());
+  Vec3d* fp = Q.data() + V;
+  Vec3d* ep = fp + F;
+  VertexSums s = vertex_sums(L, P);
+  for (std::size_t f = 0; f < F; ++f) {
+    const Index b = L.begin(f), e = L.end(f);
+    Vec3d c = Vec3d::Zero();
+    for (Index k = b; k < e; ++k) c += P[L.fverts[k]];
+    c /= double(e - b);
+    fp[f] = c;
+    for (Index k = b; k < e; ++k) {
+      ep[L.fedges[k]] += c;
+      s.all[L.fverts[k]] += c;
+    }
+  }
+  for (std::size_t e = 0; e < E; ++e) {
+    const Vec3d& a = P[L.everts[2 * e]];
+    const Vec3d& b = P[L.everts[2 * e + 1]];
+    ep[e] = L.sharp(Index(e)) ? Vec3d(0.5 * (a + b)) : Vec3d(0.25 * (a + b + ep[e]));
+  }
+  for (std::size_t v = 0; v < V; ++v) {
+    if (sharp_vertex_rule(s, Index(v), P[v], Q[v])) continue;
+    // (n−2)/n v + Σ neighbours / n² + Σ face points / n²
+    const double n = s.valence[v];
+    Q[v] = ((n - 2.0) * P[v] + s.all[v] / n) / n;
+  }
+}
+
+// Loop positions: vertices [0, V), edge points [V, V+E).
+void loop_points(const Level& L, const std::vector<Vec3d>& P, std::vector<Vec3d>& Q) {
+  const std::size_t V = L.num_vertices, F = L.num_faces(), E = L.num_edges();
+  Q.assign(V + E, Vec3d::Zero());
+  Vec3d* ep = Q.data() + V;
+  const VertexSums s = vertex_sums(L, P);
+  for (std::size_t f = 0; f < F; ++f) {
+    const Index* c = L.fverts.data() + 3 * f;
+    const Index* e = L.fedges.data() + 3 * f;
+    ep[e[0]] += P[c[2]];
+    ep[e[1]] += P[c[0]];
+    ep[e[2]] += P[c[1]];
+  }
+  for (std::size_t e = 0; e < E; ++e) {
+    const Vec3d& a = P[L.everts[2 * e]];
+    const Vec3d& b = P[L.everts[2 * e + 1]];
+    ep[e] = L.sharp(Index(e)) ? Vec3d(0.5 * (a + b)) : Vec3d(0.375 * (a + b) + 0.125 * ep[e]);
+  }
+  for (std::size_t v = 0; v < V; ++v) {
+    if (sharp_vertex_rule(s, Index(v), P[v], Q[v])) continue;
+    // Loop's weights: (1 − nβ) v + β Σ neighbours, β = (5/8 − (3/8 + cos(2π/n)/4)²) / n.
+    const double n = s.valence[v];
+    const double t = 0.375 + 0.25 * std::cos(2.0 * std::numbers::pi / n);
+    const double beta = (0.625 - t * t) / n;
+    Q[v] = (1.0 - n * beta) * P[v] + beta * s.all[v];
+  }
+}
+
+// Child faces in OpenSubdiv's orientation, for vertex and edge indices alike. The quad of
+// parent corner i runs (vertex, next edge, face, previous edge), rotated so the parent
+// vertex is its corner i (quads; other polygons are not rotated); Loop's corner triangle k runs (vertex, next edge, previous
+// edge) rotated so the vertex is its corner k, and the middle triangle starts at edge 1.
+inline void put_quad(Index* q, unsigned i, Index vertex, Index next, Index centre, Index prev) {
+  const unsigned r = i & 3u;
+  q[r] = vertex;
+  q[(r + 1) & 3u] = next;
+  q[(r + 2) & 3u] = centre;
+  q[(r + 3) & 3u] = prev;
+}
+inline void put_corner_triangle(Index* t, int k, Index vertex, Index next, Index prev) {
+  t[k] = vertex;
+  t[(k + 1) % 3] = next;
+  t[(k + 2) % 3] = prev;
+}
+inline void put_middle_triangle(Index* t, Index m0, Index m1, Index m2) {
+  t[0] = m1;
+  t[1] = m2;
+  t[2] = m0;
+}
+
+// The child edge of parent edge e at its end v.
+inline Index half_edge(const Level& L, Index e, Index v, Index base) {
+  return base + 2 * e + (L.everts[2 * e] == v ? 0 : 1);
+}
+
+// Child edges of a parent edge (a, b): (mid, a) and (mid, b), as OpenSubdiv orients them,
+// keeping its face count.
+void split_edges(const Level& L, Level& out, Index mid_base, Index half_base) {
+  const std::size_t E = L.num_edges();
+  for (std::size_t e = 0; e < E; ++e) {
+    const Index m = mid_base + Index(e);
+    Index* ev = out.everts.data() + 2 * (half_base + 2 * e);
+    ev[0] = m;
+    ev[1] = L.everts[2 * e];
+    ev[2] = m;
+    ev[3] = L.everts[2 * e + 1];
+    out.enfaces[half_base + 2 * e] = out.enfaces[half_base + 2 * e + 1] = L.enfaces[e];
+  }
+}
+
+// The next level's topology. Child edges: those inside parent faces first, then the two
+// halves of every parent edge. `with_edges` false builds the faces only (the last level).
+Level catmark_topology(const Level& L, bool with_edges) {
+  const std::size_t V = L.num_vertices, F = L.num_faces(), E = L.num_edges();
+  const std::size_t C = L.fverts.size();
+  Level out;
+  out.num_vertices = V + F + E;
+  out.face_size = 4;
+  out.fverts.resize(4 * C);
+  const Index fp0 = Index(V), ep0 = Index(V + F);
+  const Index half_base = Index(C);  // interior edges [0, C), halves [C, C + 2E)
+  if (with_edges) {
+    out.fedges.resize(4 * C);
+    out.everts.resize(2 * (C + 2 * E));
+    out.enfaces.resize(C + 2 * E);
+    split_edges(L, out, ep0, half_base);
+  }
+  for (std::size_t f = 0; f < F; ++f) {
+    const Index b = L.begin(f), e = L.end(f);
+    for (Index c = b; c < e; ++c) {
+      const Index cp = c == b ? e - 1 : c - 1;
+      const Index v = L.fverts[c];
+      put_quad(out.fverts.data() + 4 * std::size_t(c), e - b == 4 ? c - b : 0, v, ep0 + L.fedges[c],
+               fp0 + Index(f), ep0 + L.fedges[cp]);
+      if (!with_edges) continue;
+      put_quad(out.fedges.data() + 4 * std::size_t(c), e - b == 4 ? c - b : 0,
+               half_edge(L, L.fedges[c], v, half_base), c, cp,
+               half_edge(L, L.fedges[cp], v, half_base));
+      out.everts[2 * c] = fp0 + Index(f);
+      out.everts[2 * c + 1] = ep0 + L.fedges[c];
+      out.enfaces[c] = 2;
+    }
+  }
+  return out;
+}
+
+Level loop_topology(const Level& L, bool with_edges) {
+  const std::size_t V = L.num_vertices, F = L.num_faces(), E = L.num_edges();
+  Level out;
+  out.num_vertices = V + E;
+  out.face_size = 3;
+  out.fverts.resize(12 * F);
+  const Index ep0 = Index(V);
+  const Index half_base = Index(3 * F);  // interior edges [0, 3F), halves [3F, 3F + 2E)
+  if (with_edges) {
+    out.fedges.resize(12 * F);
+    out.everts.resize(2 * (3 * F + 2 * E));
+    out.enfaces.resize(3 * F + 2 * E);
+    split_edges(L, out, ep0, half_base);
+  }
+  for (std::size_t f = 0; f < F; ++f) {
+    const Index* c = L.fverts.data() + 3 * f;
+    const Index* pe = L.fedges.data() + 3 * f;
+    const Index m[3] = {ep0 + pe[0], ep0 + pe[1], ep0 + pe[2]};
+    Index* t = out.fverts.data() + 12 * f;
+    for (int k = 0; k < 3; ++k) put_corner_triangle(t + 3 * k, k, c[k], m[k], m[(k + 2) % 3]);
+    put_middle_triangle(t + 9, m[0], m[1], m[2]);
+    if (!with_edges) continue;
+    // Interior edge k, of corner triangle k, joins m_k and m_{k−1}.
+    const Index i0 = Index(3 * f);
+    Index* te = out.fedges.data() + 12 * f;
+    for (int k = 0; k < 3; ++k) {
+      const int kp = (k + 2) % 3;
+      put_corner_triangle(te + 3 * k, k, half_edge(L, pe[k], c[k], half_base), i0 + Index(k),
+                          half_edge(L, pe[kp], c[k], half_base));
+      out.everts[2 * (i0 + k)] = m[k];
+      out.everts[2 * (i0 + k) + 1] = m[kp];
+      out.enfaces[i0 + k] = 2;
+    }
+    put_middle_triangle(te + 9, i0 + 1, i0 + 2, i0);
+  }
+  return out;
+}
+
+// Per-vertex ("varying") attributes: vertex copies, face centres, edge midpoints, in the
+// order of the child vertices.
+template <class T>
+std::vector<T> refine_varying(const Level& L, const std::vector<T>& values, bool catmark) {
+  const std::size_t V = L.num_vertices, F = L.num_faces(), E = L.num_edges();
+  std::vector<T> out(values);
+  out.reserve(V + (catmark ? F : 0) + E);
+  if (catmark) {
+    for (std::size_t f = 0; f < F; ++f) {
+      const Index b = L.begin(f), e = L.end(f);
+      T c = T::Zero();
+      for (Index k = b; k < e; ++k) c += values[L.fverts[k]];
+      out.push_back(c / float(e - b));
+    }
+  }
+  for (std::size_t e = 0; e < E; ++e)
+    out.push_back(0.5f * (values[L.everts[2 * e]] + values[L.everts[2 * e + 1]]));
+  return out;
+}
+
+// Per-corner ("face-varying") attributes, linear within each face. The parent values are
+// kept (the corner at a parent vertex reuses its value), then one edge midpoint per parent
+// corner and one centre per parent face are appended.
+template <class T>
+void refine_face_varying(const Level& L, Attribute<T>& a, bool catmark) {
+  const std::size_t F = L.num_faces(), C = L.fverts.size();
+  const Index n0 = Index(a.values.size());
+  const Index mid0 = n0, centre0 = Index(n0 + C);
+  a.values.reserve(n0 + C + (catmark ? F : 0));
+  for (std::size_t f = 0; f < F; ++f) {
+    const Index b = L.begin(f), e = L.end(f);
+    for (Index c = b; c < e; ++c)
+      a.values.push_back(0.5f * (a.values[a.indices[c]] + a.values[a.indices[c + 1 == e ? b : c + 1]]));
+  }
+  if (catmark) {
+    for (std::size_t f = 0; f < F; ++f) {
+      const Index b = L.begin(f), e = L.end(f);
+      T c = T::Zero();
+      for (Index k = b; k < e; ++k) c += a.values[a.indices[k]];
+      a.values.push_back(c / float(e - b));
+    }
+  }
+  std::vector<Index> idx(catmark ? 4 * C : 4 * C);
+  for (std::size_t f = 0; f < F; ++f) {
+    const Index b = L.begin(f), e = L.end(f);
+    if (catmark) {
+      for (Index c = b; c < e; ++c) {
+        const Index cp = c == b ? e - 1 : c - 1;
+        put_quad(idx.data() + 4 * std::size_t(c), e - b == 4 ? c - b : 0, a.indices[c], mid0 + c,
+                 centre0 + Index(f), mid0 + cp);
+      }
+    } else {
+      Index* t = idx.data() + 12 * f;
+      for (Index k = 0; k < 3; ++k)
+        put_corner_triangle(t + 3 * k, int(k), a.indices[b + k], mid0 + b + k, mid0 + b + (k + 2) % 3);
+      put_middle_triangle(t + 9, mid0 + b, mid0 + b + 1, mid0 + b + 2);
+    }
+  }
+  a.indices = std::move(idx);
+}
+
+template <class T>
+void refine_attribute(const Level& L, Attribute<T>& a, bool catmark) {
+  if (a.empty()) return;
+  if (a.per_corner())
+    refine_face_varying(L, a, catmark);
+  else
+    a.values = refine_varying(L, a.values, catmark);
+}
+
+}  // namespace
+
+Mesh subdivide(const Mesh& mesh, const SubdivideOptions& options, Progress& progress,
+               SubdivideReport* report) {
+  mesh.validate();
+  if (options.levels < 1 || options.levels > 8)
+    throw InvalidInput("levels must be between 1 and 8, got " + std::to_string(options.levels));
+  const bool catmark = options.scheme == SubdivisionScheme::CatmullClark;
+
+  // Level 0: the input faces without repeated vertices; per-corner attributes follow.
+  Level level;
+  level.num_vertices = mesh.num_vertices();
+  level.offsets.push_back(0);
+  std::vector<Index> kept_corners;
+  kept_corners.reserve(mesh.num_corners());
+  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+    const auto face = mesh.face(f);
+    bool repeated = false;
+    for (std::size_t i = 0; i < face.size() && !repeated; ++i)
+      for (std::size_t j = i + 1; j < face.size(); ++j) repeated |= face[i] == face[j];
+    if (repeated) continue;
+    if (!catmark && face.size() != 3)
+      throw InvalidInput("Loop subdivision needs a triangle mesh; face " + std::to_string(f) +
+                         " has " + std::to_string(face.size()) +
+                         " corners (use catmull_clark, or triangulate first)");
+    for (std::size_t i = 0; i < face.size(); ++i) {
+      level.fverts.push_back(face[i]);
+      kept_corners.push_back(mesh.face_offsets[f] + Index(i));
+    }
+    level.offsets.push_back(Index(level.fverts.size()));
+  }
+  if (level.fverts.empty()) throw InvalidInput("the mesh has no faces to subdivide");
+  build_edges(level);
+
+  Mesh out;
+  auto corner_attribute = [&](auto src, auto& dst) {
+    dst.values = src.values;
+    if (src.per_corner()) {
+      dst.indices.resize(kept_corners.size());
+      for (std::size_t c = 0; c < kept_corners.size(); ++c) dst.indices[c] = src.indices[kept_corners[c]];
+    }
+  };
+  corner_attribute(mesh.texcoords, out.texcoords);
+  corner_attribute(mesh.colors, out.colors);
+
+  std::vector<Vec3d> P(mesh.num_vertices()), Q;
+  for (std::size_t v = 0; v < P.size(); ++v) P[v] = mesh.positions[v].cast<double>();
+
+  if (report) {
+    report->faces_per_level.assign(1, level.num_faces());
+  }
+  const double levels = options.levels;
+  for (int l = 0; l < options.levels; ++l) {
+    const std::string stage = "subdivide level " + std::to_string(l + 1);
+    progress.update(stage, l / levels);
+    if (catmark)
+      catmark_points(level, P, Q);
+    else
+      loop_points(level, P, Q);
+    progress.update(stage, (l + 0.4) / levels);
+    refine_attribute(level, out.texcoords, catmark);
+    refine_attribute(level, out.colors, catmark);
+    progress.update(stage, (l + 0.6) / levels);
+    const bool last = l + 1 == options.levels;
+    level = catmark ? catmark_topology(level, !last) : loop_topology(level, !last);
+    P.swap(Q);
+    if (report) report->faces_per_level.push_back(level.num_faces());
+  }
+  progress.update("subdivide", 1.0);
+
+  out.positions.resize(P.size());
+  for (std::size_t v = 0; v < P.size(); ++v) out.positions[v] = P[v].cast<float>();
+  const std::size_t F = level.num_faces();
+  out.face_offsets.resize(F + 1);
+  for (std::size_t f = 0; f <= F; ++f) out.face_offsets[f] = Index(f * level.face_size);
+  out.corners = std::move(level.fverts);
+  if (report) report->vertices_out = out.num_vertices();
+  return out;
+}
+
+}  // namespace facet

@@ -1,0 +1,196 @@
+#include "core/remesh/subdivide.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "core/analysis/analyze.h"
+#include "core/io/mesh_io.h"
+#include "core/mesh/mesh_ops.h"
+#include "tests/test_meshes.h"
+
+namespace facet {
+namespace {
+
+using testing::data_path;
+
+Mesh run(const Mesh& m, SubdivisionScheme scheme, int levels, SubdivideReport* report = nullptr) {
+  Progress p;
+  SubdivideOptions o;
+  o.scheme = scheme;
+  o.levels = levels;
+  return subdivide(m, o, p, report);
+}
+
+AnalysisReport report_of(const Mesh& m) {
+  Progress p;
+  return analyze(m, {}, p).report;
+}
+
+// tests/data/reference/ holds OpenSubdiv's uniform refinement of these meshes
+// (scripts/gen-reference: Far::TopologyRefiner + PrimvarRefiner, VTX_BOUNDARY_EDGE_ONLY).
+struct Case {
+  const char* mesh;
+  const char* scheme;
+  int levels;
+  bool triangulate;
+};
+const Case kCases[] = {
+    {"spot_control_mesh.obj", "catmull_clark", 3, false},  // closed; triangles, quads, pentagons
+    {"catmark_torus.obj", "catmull_clark", 3, false},      // closed, genus 1
+    {"catmark_cube.obj", "catmull_clark", 3, false},
+    {"hole_capsule.off", "catmull_clark", 3, false},       // three holes
+    {"halftunnel.off", "catmull_clark", 2, false},         // three holes
+    {"TinyTorus.obj", "loop", 3, false},                   // closed triangles, genus 1
+    {"icosahedron_ascii.stl", "loop", 3, false},
+    {"hole_capsule.off", "loop", 3, true},                 // triangles with holes
+};
+
+class OpenSubdivReference : public ::testing::TestWithParam<Case> {};
+
+TEST_P(OpenSubdivReference, SameVerticesFacesAndPositions) {
+  const Case c = GetParam();
+  Mesh input = io::read_mesh_file(data_path(c.mesh));
+  if (c.triangulate) input = triangulate(input);
+  const auto scheme = std::string(c.scheme) == "loop" ? SubdivisionScheme::Loop : SubdivisionScheme::CatmullClark;
+  const double diag = bounding_box(input).diagonal().norm();
+  for (int level = 1; level <= c.levels; ++level) {
+    SCOPED_TRACE(std::string(c.mesh) + " " + c.scheme + " level " + std::to_string(level));
+    const std::string stem = std::string(c.mesh).substr(0, std::string(c.mesh).rfind('.'));
+    const Mesh ref = io::read_mesh_file(
+        data_path("reference/" + stem + "." + c.scheme + "." + std::to_string(level) + ".ply"));
+    const Mesh out = run(input, scheme, level);
+    ASSERT_EQ(out.num_vertices(), ref.num_vertices());
+    ASSERT_EQ(out.num_faces(), ref.num_faces());
+    ASSERT_EQ(out.corners, ref.corners) << "the faces differ from OpenSubdiv's";
+    double worst = 0;
+    for (std::size_t v = 0; v < out.num_vertices(); ++v)
+      worst = std::max(worst, double((out.positions[v] - ref.positions[v]).norm()));
+    EXPECT_LE(worst, 1e-6 * diag);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Subdivide, OpenSubdivReference, ::testing::ValuesIn(kCases),
+                         [](const auto& info) {
+                           std::string n = std::string(info.param.mesh) + "_" + info.param.scheme;
+                           for (char& ch : n)
+                             if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+                           return n;
+                         });
+
+TEST(Subdivide, TopologyInvariantsAndFaceCounts) {
+  for (const char* name : {"spot_control_mesh.obj", "catmark_torus.obj", "hole_capsule.off", "eight.off"}) {
+    SCOPED_TRACE(name);
+    const Mesh input = io::read_mesh_file(data_path(name));
+    const AnalysisReport before = report_of(input);
+    for (auto scheme : {SubdivisionScheme::CatmullClark, SubdivisionScheme::Loop}) {
+      if (scheme == SubdivisionScheme::Loop && !input.is_triangle_mesh()) continue;
+      SubdivideReport r;
+      const Mesh out = run(input, scheme, 2, &r);
+      const AnalysisReport after = report_of(out);
+      EXPECT_EQ(after.genus, before.genus);
+      EXPECT_EQ(after.shells, before.shells);
+      EXPECT_EQ(after.boundary_loops, before.boundary_loops);
+      EXPECT_EQ(after.closed, before.closed);
+      EXPECT_TRUE(after.manifold);
+      ASSERT_EQ(r.faces_per_level.size(), 3u);
+      EXPECT_EQ(r.faces_per_level[0], input.num_faces());
+      if (scheme == SubdivisionScheme::CatmullClark) {
+        EXPECT_EQ(r.faces_per_level[1], input.num_corners());  // a quad per corner
+        EXPECT_EQ(r.faces_per_level[2], 4 * input.num_corners());
+        for (std::size_t f = 0; f < out.num_faces(); ++f) ASSERT_EQ(out.face_size(f), 4u);
+      } else {
+        EXPECT_EQ(r.faces_per_level[2], 16 * input.num_faces());
+        EXPECT_TRUE(out.is_triangle_mesh());
+      }
+      EXPECT_EQ(out.num_faces(), r.faces_per_level.back());
+      // The limit surface shrinks a convex-ish closed cage; the area stays comparable.
+      EXPECT_GT(after.area, 0.5 * before.area);
+      EXPECT_LT(after.area, 1.01 * before.area);
+    }
+  }
+}
+
+TEST(Subdivide, LoopOnTheIcosahedronApproachesTheSphere) {
+  // Loop's limit of the icosahedron is a smooth, nearly round surface: every vertex of the
+  // fourth level lies within a few percent of the mean radius.
+  const Mesh out = run(testing::icosphere(0), SubdivisionScheme::Loop, 4);
+  double mean = 0;
+  for (const auto& p : out.positions) mean += p.norm();
+  mean /= double(out.num_vertices());
+  for (const auto& p : out.positions) ASSERT_NEAR(p.norm(), mean, 0.03 * mean);
+}
+
+TEST(Subdivide, TextureCoordinatesFollowLinearlyWithSeamsKept) {
+  Mesh input = io::read_mesh_file(data_path("catmark_cube.obj"));
+  ASSERT_TRUE(input.texcoords.per_corner());
+  const Mesh out = run(input, SubdivisionScheme::CatmullClark, 2);
+  ASSERT_TRUE(out.texcoords.per_corner());
+  ASSERT_EQ(out.texcoords.indices.size(), out.num_corners());
+  // Every output corner's UV lies inside the UV box of the input face it came from (a
+  // level-2 quad descends from input face f / 16), so no seam was smeared across faces.
+  for (std::size_t f = 0; f < out.num_faces(); ++f) {
+    const std::size_t parent = f / 16;
+    Vec2f lo = Vec2f::Constant(1e9), hi = Vec2f::Constant(-1e9);
+    for (std::size_t c = input.face_offsets[parent]; c < input.face_offsets[parent + 1]; ++c) {
+      lo = lo.cwiseMin(input.texcoords.values[input.texcoords.indices[c]]);
+      hi = hi.cwiseMax(input.texcoords.values[input.texcoords.indices[c]]);
+    }
+    for (std::size_t c = out.face_offsets[f]; c < out.face_offsets[f + 1]; ++c) {
+      const Vec2f uv = out.texcoords.values[out.texcoords.indices[c]];
+      ASSERT_TRUE((uv.array() >= lo.array() - 1e-6f).all() && (uv.array() <= hi.array() + 1e-6f).all())
+          << "face " << f;
+    }
+  }
+  // Corners at input vertices keep the input value exactly.
+  for (std::size_t c = 0; c < out.num_corners(); ++c) {
+    if (out.corners[c] >= input.num_vertices()) continue;
+    bool found = false;
+    for (std::size_t k = 0; k < input.num_corners(); ++k)
+      found |= input.corners[k] == out.corners[c] &&
+               input.texcoords.values[input.texcoords.indices[k]] == out.texcoords.values[out.texcoords.indices[c]];
+    ASSERT_TRUE(found) << "corner " << c;
+  }
+}
+
+TEST(Subdivide, PerVertexColoursAreInterpolated) {
+  Mesh m = testing::tetrahedron();
+  m.colors.values = {{1, 0, 0, 1}, {0, 1, 0, 1}, {0, 0, 1, 1}, {1, 1, 1, 1}};
+  const Mesh out = run(m, SubdivisionScheme::Loop, 1);
+  ASSERT_EQ(out.colors.values.size(), out.num_vertices());
+  EXPECT_EQ(out.colors.values[0], m.colors.values[0]);
+  // Vertex 4 is the midpoint of the first edge (0, 1).
+  EXPECT_TRUE(out.colors.values[4].isApprox(Vec4f(0.5f, 0.5f, 0, 1)));
+}
+
+TEST(Subdivide, RejectsWhatItCannotDo) {
+  Progress p;
+  const Mesh quads = io::read_mesh_file(data_path("catmark_cube.obj"));
+  SubdivideOptions o;
+  o.scheme = SubdivisionScheme::Loop;
+  EXPECT_THROW(subdivide(quads, o, p), InvalidInput);
+  o.scheme = SubdivisionScheme::CatmullClark;
+  o.levels = 0;
+  EXPECT_THROW(subdivide(quads, o, p), InvalidInput);
+  o.levels = 1;
+  EXPECT_THROW(subdivide(Mesh{}, o, p), InvalidInput);
+}
+
+TEST(Subdivide, DropsFacesWithRepeatedVertices) {
+  const Mesh m = io::read_mesh_file(data_path("deg_faces.obj"));
+  SubdivideReport r;
+  const Mesh out = run(m, SubdivisionScheme::Loop, 1, &r);
+  EXPECT_LT(r.faces_per_level[0], m.num_faces());
+  EXPECT_EQ(out.num_faces(), 4 * r.faces_per_level[0]);
+}
+
+TEST(Subdivide, Cancels) {
+  Progress p;
+  p.cancel();
+  SubdivideOptions o;
+  EXPECT_THROW(subdivide(testing::tetrahedron(), o, p), Cancelled);
+}
+
+}  // namespace
+}  // namespace facet
