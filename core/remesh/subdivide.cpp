@@ -1,10 +1,12 @@
 #include "core/remesh/subdivide.h"
 
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <string>
 
 #include "core/mesh/errors.h"
+#include "core/mesh/mesh_ops.h"
 
 namespace facet {
 namespace {
@@ -139,32 +141,44 @@ void catmark_points(const Level& L, const std::vector<Vec3d>& P, std::vector<Vec
   }
 }
 
+// Loop's vertex rule: (1 − nβ) v + β Σ neighbours, β = (5/8 − (3/8 + cos(2π/n)/4)²) / n,
+// or the crease and corner rules at sharp vertices.
+Vec3d loop_vertex_point(const VertexSums& s, Index v, const Vec3d& p) {
+  Vec3d out;
+  if (sharp_vertex_rule(s, v, p, out)) return out;
+  const double n = s.valence[v];
+  const double t = 0.375 + 0.25 * std::cos(2.0 * std::numbers::pi / n);
+  const double beta = (0.625 - t * t) / n;
+  return (1.0 - n * beta) * p + beta * s.all[v];
+}
+
+// Sums of the vertices opposite each edge over its triangles (Loop's edge rule).
+void add_opposite_vertices(const Level& L, const std::vector<Vec3d>& P, Vec3d* opposite) {
+  for (std::size_t f = 0; f < L.num_faces(); ++f) {
+    const Index* c = L.fverts.data() + 3 * f;
+    const Index* e = L.fedges.data() + 3 * f;
+    opposite[e[0]] += P[c[2]];
+    opposite[e[1]] += P[c[0]];
+    opposite[e[2]] += P[c[1]];
+  }
+}
+
+// Loop's edge rule: 3/8 (a + b) + 1/8 (the two opposite vertices); sharp edges: the midpoint.
+inline Vec3d loop_edge_point(const Level& L, const std::vector<Vec3d>& P, Index e, const Vec3d& opposite) {
+  const Vec3d& a = P[L.everts[2 * e]];
+  const Vec3d& b = P[L.everts[2 * e + 1]];
+  return L.sharp(e) ? Vec3d(0.5 * (a + b)) : Vec3d(0.375 * (a + b) + 0.125 * opposite);
+}
+
 // Loop positions: vertices [0, V), edge points [V, V+E).
 void loop_points(const Level& L, const std::vector<Vec3d>& P, std::vector<Vec3d>& Q) {
-  const std::size_t V = L.num_vertices, F = L.num_faces(), E = L.num_edges();
+  const std::size_t V = L.num_vertices, E = L.num_edges();
   Q.assign(V + E, Vec3d::Zero());
   Vec3d* ep = Q.data() + V;
   const VertexSums s = vertex_sums(L, P);
-  for (std::size_t f = 0; f < F; ++f) {
-    const Index* c = L.fverts.data() + 3 * f;
-    const Index* e = L.fedges.data() + 3 * f;
-    ep[e[0]] += P[c[2]];
-    ep[e[1]] += P[c[0]];
-    ep[e[2]] += P[c[1]];
-  }
-  for (std::size_t e = 0; e < E; ++e) {
-    const Vec3d& a = P[L.everts[2 * e]];
-    const Vec3d& b = P[L.everts[2 * e + 1]];
-    ep[e] = L.sharp(Index(e)) ? Vec3d(0.5 * (a + b)) : Vec3d(0.375 * (a + b) + 0.125 * ep[e]);
-  }
-  for (std::size_t v = 0; v < V; ++v) {
-    if (sharp_vertex_rule(s, Index(v), P[v], Q[v])) continue;
-    // Loop's weights: (1 − nβ) v + β Σ neighbours, β = (5/8 − (3/8 + cos(2π/n)/4)²) / n.
-    const double n = s.valence[v];
-    const double t = 0.375 + 0.25 * std::cos(2.0 * std::numbers::pi / n);
-    const double beta = (0.625 - t * t) / n;
-    Q[v] = (1.0 - n * beta) * P[v] + beta * s.all[v];
-  }
+  add_opposite_vertices(L, P, ep);
+  for (std::size_t e = 0; e < E; ++e) ep[e] = loop_edge_point(L, P, Index(e), ep[e]);
+  for (std::size_t v = 0; v < V; ++v) Q[v] = loop_vertex_point(s, Index(v), P[v]);
 }
 
 // Child faces in OpenSubdiv's orientation, for vertex and edge indices alike. The quad of
@@ -430,6 +444,275 @@ Mesh subdivide(const Mesh& mesh, const SubdivideOptions& options, Progress& prog
   for (std::size_t f = 0; f <= F; ++f) out.face_offsets[f] = Index(f * level.face_size);
   out.corners = std::move(level.fverts);
   if (report) report->vertices_out = out.num_vertices();
+  return out;
+}
+
+}  // namespace facet
+
+namespace facet {
+namespace {
+
+// The three rules of view-adaptive refinement, in clip space.
+class ViewRules {
+ public:
+  enum Verdict { Refine, OutsideFrustum, BackFacing, SmallOnScreen };
+
+  ViewRules(const AdaptiveOptions& o) : eye_(o.camera.eye), w_(o.width), h_(o.height), max_area_(o.max_pixel_area) {
+    const Camera& c = o.camera;
+    const Vec3d f = (c.target - c.eye).normalized();
+    const Vec3d s = f.cross(c.up).normalized();
+    const Vec3d u = s.cross(f);
+    Eigen::Matrix4d view = Eigen::Matrix4d::Identity();
+    view.block<1, 3>(0, 0) = s.transpose();
+    view.block<1, 3>(1, 0) = u.transpose();
+    view.block<1, 3>(2, 0) = -f.transpose();
+    view(0, 3) = -s.dot(c.eye);
+    view(1, 3) = -u.dot(c.eye);
+    view(2, 3) = f.dot(c.eye);
+    const double t = 1.0 / std::tan(0.5 * c.fov_deg * std::numbers::pi / 180.0);
+    Eigen::Matrix4d proj = Eigen::Matrix4d::Zero();
+    proj(0, 0) = t / c.aspect;
+    proj(1, 1) = t;
+    proj(2, 2) = -(c.far + c.near) / (c.far - c.near);
+    proj(2, 3) = -2.0 * c.far * c.near / (c.far - c.near);
+    proj(3, 2) = -1.0;
+    clip_ = proj * view;
+  }
+
+  Verdict classify(const Vec3d& a, const Vec3d& b, const Vec3d& c) const {
+    const Eigen::Vector4d p[3] = {clip_ * a.homogeneous(), clip_ * b.homogeneous(), clip_ * c.homogeneous()};
+    // Outside when all three corners are beyond the same clip plane.
+    for (int axis = 0; axis < 3; ++axis) {
+      bool below = true, above = true;
+      for (const auto& q : p) {
+        below &= q[axis] < -q[3];
+        above &= q[axis] > q[3];
+      }
+      if (below || above) return OutsideFrustum;
+    }
+    if ((b - a).cross(c - a).dot(eye_ - a) <= 0) return BackFacing;
+    // A triangle that crosses the eye plane covers an unbounded area: refine it.
+    if (p[0][3] <= 0 || p[1][3] <= 0 || p[2][3] <= 0) return Refine;
+    Eigen::Vector2d s[3];
+    for (int i = 0; i < 3; ++i)
+      s[i] = {(p[i][0] / p[i][3] + 1) * 0.5 * w_, (p[i][1] / p[i][3] + 1) * 0.5 * h_};
+    const Eigen::Vector2d u = s[1] - s[0], v = s[2] - s[0];
+    const double area = 0.5 * std::abs(u.x() * v.y() - u.y() * v.x());
+    return area > max_area_ ? Refine : SmallOnScreen;
+  }
+
+ private:
+  Eigen::Matrix4d clip_;
+  Vec3d eye_;
+  double w_, h_, max_area_;
+};
+
+void check_adaptive_options(const AdaptiveOptions& o) {
+  const Camera& c = o.camera;
+  if (!c.eye.allFinite() || !c.target.allFinite() || !c.up.allFinite())
+    throw InvalidInput("camera: eye, target and up must be finite");
+  if ((c.target - c.eye).norm() <= 0) throw InvalidInput("camera: eye and target must differ");
+  if ((c.target - c.eye).normalized().cross(c.up).norm() < 1e-9)
+    throw InvalidInput("camera: up must not be parallel to the view direction");
+  if (!(c.fov_deg > 0 && c.fov_deg < 180)) throw InvalidInput("camera: fov_deg must be in (0, 180)");
+  if (!(c.aspect > 0)) throw InvalidInput("camera: aspect must be positive");
+  if (!(c.near > 0 && c.far > c.near)) throw InvalidInput("camera: need 0 < near < far");
+  if (o.width < 1 || o.height < 1) throw InvalidInput("viewport: width and height must be positive");
+  if (!(o.max_pixel_area >= 0)) throw InvalidInput("max_pixel_area must be non-negative");
+  if (o.levels < 1 || o.levels > 8)
+    throw InvalidInput("levels must be between 1 and 8, got " + std::to_string(o.levels));
+}
+
+// Linear attribute data carried through the levels: per-vertex values, or one value per
+// corner (expanded, so a child corner is the mean of two parent corners of its face).
+template <class T>
+struct Carried {
+  bool per_corner = false;
+  std::vector<T> values;
+  void start(const Attribute<T>& a, const std::vector<Index>& corners_of) {
+    per_corner = a.per_corner();
+    if (a.empty()) return;
+    if (!per_corner) {
+      values = a.values;
+      return;
+    }
+    values.resize(corners_of.size());
+    for (std::size_t c = 0; c < corners_of.size(); ++c) values[c] = a.values[a.indices[corners_of[c]]];
+  }
+  // `vertex_pairs` / `corner_pairs`: the two parents of each new vertex / of every corner.
+  void step(const std::vector<std::array<Index, 2>>& vertex_pairs,
+            const std::vector<std::array<Index, 2>>& corner_pairs) {
+    if (values.empty()) return;
+    if (per_corner) {
+      std::vector<T> next(corner_pairs.size());
+      for (std::size_t c = 0; c < next.size(); ++c)
+        next[c] = 0.5f * (values[corner_pairs[c][0]] + values[corner_pairs[c][1]]);
+      values = std::move(next);
+    } else {
+      for (const auto& [a, b] : vertex_pairs) values.push_back(0.5f * (values[a] + values[b]));
+    }
+  }
+  void finish(Attribute<T>& a) const {
+    a.clear();
+    if (values.empty()) return;
+    a.values = values;
+    if (per_corner) {
+      a.indices.resize(values.size());
+      for (std::size_t c = 0; c < values.size(); ++c) a.indices[c] = Index(c);
+    }
+  }
+};
+
+}  // namespace
+
+Mesh adaptive_subdivide(const Mesh& input, const AdaptiveOptions& options, Progress& progress,
+                        AdaptiveReport* report) {
+  input.validate();
+  check_adaptive_options(options);
+  const Mesh mesh = triangulate(input);
+
+  // Triangles without repeated vertices, with the input corner of each corner.
+  std::vector<Index> tris, corners_of;
+  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+    const auto t = mesh.face(f);
+    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;
+    for (int k = 0; k < 3; ++k) {
+      tris.push_back(t[k]);
+      corners_of.push_back(mesh.face_offsets[f] + Index(k));
+    }
+  }
+  if (tris.empty()) throw InvalidInput("the mesh has no faces to subdivide");
+  Carried<Vec2f> uv;
+  Carried<Vec4f> rgba;
+  uv.start(mesh.texcoords, corners_of);
+  rgba.start(mesh.colors, corners_of);
+
+  std::vector<Vec3d> P(mesh.num_vertices());
+  for (std::size_t v = 0; v < P.size(); ++v) P[v] = mesh.positions[v].cast<double>();
+  AdaptiveReport r;
+  r.faces_per_level.push_back(tris.size() / 3);
+  const ViewRules rules(options);
+
+  for (int l = 0; l < options.levels; ++l) {
+    const std::string stage = "adaptive level " + std::to_string(l + 1);
+    progress.update(stage, double(l) / options.levels);
+    Level L;
+    L.num_vertices = P.size();
+    L.face_size = 3;
+    L.fverts = std::move(tris);
+    build_edges(L);
+    const std::size_t F = L.num_faces(), E = L.num_edges(), V = L.num_vertices;
+
+    // The rules mark faces; their edges are split.
+    std::vector<std::uint8_t> split(E, 0);
+    for (std::size_t f = 0; f < F; ++f) {
+      const Index* c = L.fverts.data() + 3 * f;
+      switch (rules.classify(P[c[0]], P[c[1]], P[c[2]])) {
+        case ViewRules::Refine:
+          for (int k = 0; k < 3; ++k) split[L.fedges[3 * f + k]] = 1;
+          break;
+        case ViewRules::OutsideFrustum: ++r.culled_frustum; break;
+        case ViewRules::BackFacing: ++r.culled_backface; break;
+        case ViewRules::SmallOnScreen: ++r.culled_area; break;
+      }
+    }
+    // Closure: a face with two split edges gets its third split too, which may spread.
+    std::vector<Index> edge_faces(2 * E, kInvalidIndex);
+    for (std::size_t c = 0; c < L.fverts.size(); ++c) {
+      Index* slot = edge_faces.data() + 2 * L.fedges[c];
+      (slot[0] == kInvalidIndex ? slot[0] : slot[1]) = Index(c / 3);
+    }
+    auto split_count = [&](std::size_t f) {
+      return split[L.fedges[3 * f]] + split[L.fedges[3 * f + 1]] + split[L.fedges[3 * f + 2]];
+    };
+    std::vector<Index> work;
+    for (std::size_t f = 0; f < F; ++f)
+      if (split_count(f) == 2) work.push_back(Index(f));
+    while (!work.empty()) {
+      const Index f = work.back();
+      work.pop_back();
+      if (split_count(f) != 2) continue;
+      for (int k = 0; k < 3; ++k) {
+        const Index e = L.fedges[3 * f + k];
+        if (split[e]) continue;
+        split[e] = 1;
+        for (int s = 0; s < 2; ++s)
+          if (edge_faces[2 * e + s] != kInvalidIndex && edge_faces[2 * e + s] != f) work.push_back(edge_faces[2 * e + s]);
+      }
+    }
+    progress.check();
+
+    // New points: Loop's edge rule on split edges; Loop's vertex rule where every face
+    // around a vertex is split 1→4.
+    std::vector<Index> edge_vertex(E, kInvalidIndex);
+    std::vector<std::array<Index, 2>> vertex_pairs;
+    std::vector<Vec3d> opposite(E, Vec3d::Zero());
+    add_opposite_vertices(L, P, opposite.data());
+    std::vector<Vec3d> Q = P;
+    for (std::size_t e = 0; e < E; ++e) {
+      if (!split[e]) continue;
+      edge_vertex[e] = Index(Q.size());
+      Q.push_back(loop_edge_point(L, P, Index(e), opposite[e]));
+      vertex_pairs.push_back({L.everts[2 * e], L.everts[2 * e + 1]});
+    }
+    std::vector<std::uint8_t> border(V, 0);
+    for (std::size_t f = 0; f < F; ++f)
+      if (split_count(f) != 3)
+        for (int k = 0; k < 3; ++k) border[L.fverts[3 * f + k]] = 1;
+    const VertexSums sums = vertex_sums(L, P);
+    for (std::size_t v = 0; v < V; ++v)
+      if (!border[v] && sums.valence[v] > 0) Q[v] = loop_vertex_point(sums, Index(v), P[v]);
+
+    // New faces, with the two parent corners of each corner for the attributes.
+    std::vector<std::array<Index, 2>> corner_pairs;
+    tris.clear();
+    tris.reserve(4 * L.fverts.size());
+    auto emit = [&](Index v, Index ca, Index cb) {
+      tris.push_back(v);
+      corner_pairs.push_back({ca, cb});
+    };
+    for (std::size_t f = 0; f < F; ++f) {
+      const Index b = Index(3 * f);
+      const Index* c = L.fverts.data() + b;
+      const Index* fe = L.fedges.data() + b;
+      const int n = split_count(f);
+      if (n == 0) {
+        for (int k = 0; k < 3; ++k) emit(c[k], b + k, b + k);
+      } else if (n == 1) {
+        // Bisect: edge k (v_k → v_{k+1}) split at m.
+        int k = 0;
+        while (!split[fe[k]]) ++k;
+        const Index k1 = (k + 1) % 3, k2 = (k + 2) % 3;
+        const Index m = edge_vertex[fe[k]];
+        emit(c[k], b + k, b + k), emit(m, b + k, b + k1), emit(c[k2], b + k2, b + k2);
+        emit(m, b + k, b + k1), emit(c[k1], b + k1, b + k1), emit(c[k2], b + k2, b + k2);
+        ++r.bisected;
+      } else {
+        const Index m[3] = {edge_vertex[fe[0]], edge_vertex[fe[1]], edge_vertex[fe[2]]};
+        for (Index k = 0; k < 3; ++k) {
+          const Index kn = (k + 1) % 3, kp = (k + 2) % 3;
+          emit(c[k], b + k, b + k), emit(m[k], b + k, b + kn), emit(m[kp], b + kp, b + k);
+        }
+        emit(m[0], b, b + 1), emit(m[1], b + 1, b + 2), emit(m[2], b + 2, b);
+        ++r.refined;
+      }
+    }
+    uv.step(vertex_pairs, corner_pairs);
+    rgba.step(vertex_pairs, corner_pairs);
+    P = std::move(Q);
+    r.faces_per_level.push_back(tris.size() / 3);
+  }
+  progress.update("adaptive", 1.0);
+
+  Mesh out;
+  out.positions.resize(P.size());
+  for (std::size_t v = 0; v < P.size(); ++v) out.positions[v] = P[v].cast<float>();
+  out.corners = std::move(tris);
+  out.face_offsets.resize(out.corners.size() / 3 + 1);
+  for (std::size_t f = 0; f < out.face_offsets.size(); ++f) out.face_offsets[f] = Index(3 * f);
+  uv.finish(out.texcoords);
+  rgba.finish(out.colors);
+  if (report) *report = r;
   return out;
 }
 

@@ -38,6 +38,40 @@ struct SubdivideReport {
   std::size_t vertices_out = 0;
 };
 
+//! A pinhole camera, as OpenGL's lookAt and perspective: `fov_deg` is the vertical field of
+//! view, `aspect` width over height, `near`/`far` the clip distances.
+struct Camera {
+  Vec3d eye = Vec3d(0, 0, 5), target = Vec3d::Zero(), up = Vec3d(0, 1, 0);
+  double fov_deg = 45, aspect = 16.0 / 9.0, near = 0.01, far = 1000;
+};
+
+//! View-adaptive subdivision (the seed labs' three rules): at each level a triangle is
+//! refined only when it is inside the view frustum, faces the camera, and covers more
+//! than `max_pixel_area` pixels of the `width` × `height` viewport.
+struct AdaptiveOptions {
+  Camera camera;
+  int width = 1920, height = 1080;
+  double max_pixel_area = 64;
+  int levels = 3;  //!< 1..8
+};
+
+struct AdaptiveReport {
+  std::vector<std::size_t> faces_per_level;  //!< [0] the (triangulated) input, then per level
+  std::size_t refined = 0;       //!< faces split 1→4 (marked, or promoted for conformity)
+  std::size_t bisected = 0;      //!< faces split 1→2 where they meet a refined face
+  std::size_t culled_frustum = 0, culled_backface = 0, culled_area = 0;  //!< per rule, over levels
+};
+
+//! Refines where the camera sees detail. The output is conforming (red–green refinement: a
+//! face with two or three split edges is split 1→4, one with a single split edge 1→2), so
+//! it is crack-free, and manifold and watertight when the input is. New edge points take
+//! Loop's edge rule and a vertex whose faces were all split 1→4 takes Loop's vertex rule, so
+//! where the whole neighbourhood is refined the result is Loop subdivision; vertices at the
+//! border of the refined region stay put. Polygons are triangulated first; attributes are
+//! interpolated linearly (per corner where they are per corner).
+Mesh adaptive_subdivide(const Mesh& mesh, const AdaptiveOptions& options, Progress& progress,
+                        AdaptiveReport* report = nullptr);
+
 //! Subdivides `mesh` `levels` times. Loop needs a triangle mesh (InvalidInput otherwise).
 //! Faces with repeated vertices are dropped first; polylines are dropped.
 Mesh subdivide(const Mesh& mesh, const SubdivideOptions& options, Progress& progress,

@@ -194,3 +194,114 @@ TEST(Subdivide, Cancels) {
 
 }  // namespace
 }  // namespace facet
+
+namespace facet {
+namespace {
+
+AdaptiveOptions front_camera(double z) {
+  AdaptiveOptions o;
+  o.camera.eye = Vec3d(0, 0, z);
+  o.camera.target = Vec3d::Zero();
+  o.camera.aspect = 1;
+  o.width = o.height = 800;
+  o.max_pixel_area = 30;
+  o.levels = 3;
+  return o;
+}
+
+std::size_t faces_beyond(const Mesh& m, double z_sign) {
+  std::size_t n = 0;
+  for (std::size_t f = 0; f < m.num_faces(); ++f) {
+    double z = 0;
+    for (Index v : m.face(f)) z += m.positions[v].z();
+    n += z_sign * z / double(m.face_size(f)) > 0.5;
+  }
+  return n;
+}
+
+TEST(AdaptiveSubdivide, RefinesTheSideTheCameraSeesAndStaysWatertight) {
+  const Mesh sphere = testing::icosphere(2);
+  for (double z : {4.0, -4.0}) {
+    SCOPED_TRACE(z);
+    Progress p;
+    AdaptiveReport r;
+    const Mesh out = adaptive_subdivide(sphere, front_camera(z), p, &r);
+    const AnalysisReport a = report_of(out);
+    EXPECT_TRUE(a.manifold);
+    EXPECT_TRUE(a.closed) << "a T-junction would leave boundary edges";
+    EXPECT_EQ(a.genus, 0);
+    EXPECT_EQ(a.shells, 1u);
+    // The far side is untouched, the near side refined.
+    const double towards = z > 0 ? 1 : -1;
+    EXPECT_EQ(faces_beyond(out, -towards), faces_beyond(sphere, -towards));
+    EXPECT_GT(faces_beyond(out, towards), 16 * faces_beyond(sphere, towards));
+    EXPECT_GT(r.culled_backface, 0u);
+    EXPECT_GT(r.refined, 0u);
+    EXPECT_GT(r.bisected, 0u);
+    EXPECT_EQ(r.faces_per_level.size(), 4u);
+    EXPECT_EQ(r.faces_per_level.back(), out.num_faces());
+  }
+}
+
+TEST(AdaptiveSubdivide, EachRuleCulls) {
+  const Mesh sphere = testing::icosphere(2);
+  Progress p;
+  // Looking away: everything is outside the frustum.
+  AdaptiveOptions away = front_camera(4);
+  away.camera.target = Vec3d(0, 0, 8);
+  AdaptiveReport r;
+  Mesh out = adaptive_subdivide(sphere, away, p, &r);
+  EXPECT_EQ(out.num_faces(), sphere.num_faces());
+  EXPECT_EQ(r.culled_frustum, 3 * sphere.num_faces());
+  // A huge pixel budget: nothing is big enough on screen; only back faces and small ones.
+  AdaptiveOptions coarse = front_camera(4);
+  coarse.max_pixel_area = 1e9;
+  out = adaptive_subdivide(sphere, coarse, p, &r);
+  EXPECT_EQ(out.num_faces(), sphere.num_faces());
+  EXPECT_GT(r.culled_area, 0u);
+  EXPECT_GT(r.culled_backface, 0u);
+  EXPECT_EQ(r.culled_area + r.culled_backface, 3 * sphere.num_faces());
+}
+
+TEST(AdaptiveSubdivide, FullyRefinedRegionsAreLoopSubdivision) {
+  // With the whole (open) mesh in view and facing the camera, every face is refined at
+  // every level, which is exactly Loop subdivision.
+  Mesh patch;
+  patch.positions = {{-1, -1, 0}, {1, -1, 0}, {1, 1, 0.2f}, {-1, 1, 0}, {0, 0, 0.5f}};
+  patch.add_face({0, 1, 4});
+  patch.add_face({1, 2, 4});
+  patch.add_face({2, 3, 4});
+  patch.add_face({3, 0, 4});
+  AdaptiveOptions o = front_camera(6);
+  o.max_pixel_area = 0;
+  o.levels = 2;
+  Progress p;
+  const Mesh adaptive = adaptive_subdivide(patch, o, p);
+  const Mesh loop = run(patch, SubdivisionScheme::Loop, 2);
+  ASSERT_EQ(adaptive.num_faces(), loop.num_faces());
+  // Same point set (orders differ).
+  for (const auto& q : adaptive.positions) {
+    double best = 1e9;
+    for (const auto& s : loop.positions) best = std::min(best, double((q - s).norm()));
+    ASSERT_LT(best, 1e-6);
+  }
+}
+
+TEST(AdaptiveSubdivide, RejectsABadCamera) {
+  Progress p;
+  AdaptiveOptions o = front_camera(4);
+  o.camera.target = o.camera.eye;
+  EXPECT_THROW(adaptive_subdivide(testing::tetrahedron(), o, p), InvalidInput);
+  o = front_camera(4);
+  o.camera.up = Vec3d(0, 0, 1);
+  EXPECT_THROW(adaptive_subdivide(testing::tetrahedron(), o, p), InvalidInput);
+  o = front_camera(4);
+  o.camera.near = 0;
+  EXPECT_THROW(adaptive_subdivide(testing::tetrahedron(), o, p), InvalidInput);
+  o = front_camera(4);
+  o.width = 0;
+  EXPECT_THROW(adaptive_subdivide(testing::tetrahedron(), o, p), InvalidInput);
+}
+
+}  // namespace
+}  // namespace facet
