@@ -50,6 +50,7 @@ add_library(facet_core STATIC
   core/analysis/distance.cpp
   core/remesh/decimate.cpp
   core/remesh/subdivide.cpp
+  core/curves/curves.cpp
 )
 target_link_libraries(facet_core PUBLIC Eigen3::Eigen)
 

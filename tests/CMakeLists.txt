@@ -20,6 +20,7 @@ facet_test(mesh_tests core/mesh/halfedge_mesh_test.cpp core/mesh/mesh_ops_test.c
 facet_test(io_tests core/io/readers_test.cpp core/io/writers_test.cpp core/io/bad_input_test.cpp)
 facet_test(analysis_tests core/analysis/analyze_test.cpp)
 facet_test(remesh_tests core/remesh/decimate_test.cpp core/remesh/subdivide_test.cpp)
+facet_test(curves_tests core/curves/curves_test.cpp)
 if(NOT FACET_SANITIZE)
   facet_test(cli_tests server/cli_test.cpp server/schema_test.cpp)
   add_dependencies(cli_tests facet)
