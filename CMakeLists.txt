@@ -82,6 +82,8 @@ add_library(facet_jobs STATIC
   server/jobs/analyze_job.cpp
   server/jobs/convert_job.cpp
   server/jobs/decimate_job.cpp
+  server/jobs/subdivide_job.cpp
+  server/jobs/curve_job.cpp
 )
 target_link_libraries(facet_jobs PUBLIC facet_core facet_io nlohmann_json::nlohmann_json)
 target_compile_definitions(facet_jobs PUBLIC FACET_VERSION="${PROJECT_VERSION}")

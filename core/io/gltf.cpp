@@ -144,6 +144,7 @@ struct Primitive {
   std::vector<Vec2f> texcoords;
   std::vector<Vec4f> colors;
   std::vector<Index> triangles;
+  std::vector<std::vector<Index>> lines;  // LINES, LINE_LOOP and LINE_STRIP as polylines
 };
 
 void decode_draco(const Reader& r, const tinygltf::Primitive& prim, const tinygltf::Value& ext, Primitive& out) {
@@ -266,6 +267,13 @@ void read_primitive(const Reader& r, const tinygltf::Primitive& prim, Primitive&
     }
   } else if (mode == TINYGLTF_MODE_TRIANGLE_FAN) {
     for (std::size_t i = 2; i < idx.size(); ++i) out.triangles.insert(out.triangles.end(), {idx[0], idx[i - 1], idx[i]});
+  } else if (mode == TINYGLTF_MODE_LINE) {
+    for (std::size_t i = 1; i < idx.size(); i += 2) out.lines.push_back({idx[i - 1], idx[i]});
+  } else if (mode == TINYGLTF_MODE_LINE_STRIP || mode == TINYGLTF_MODE_LINE_LOOP) {
+    if (idx.size() >= 2) {
+      if (mode == TINYGLTF_MODE_LINE_LOOP) idx.push_back(idx.front());
+      out.lines.push_back(std::move(idx));
+    }
   }
 }
 
@@ -377,7 +385,7 @@ Mesh read_gltf(std::string_view data, const std::string& name, bool binary, cons
       const bool flip = lin.determinant() < 0;
       for (const auto& prim : model.meshes[node.mesh].primitives) {
         const int mode = prim.mode < 0 ? 4 : prim.mode;
-        if (mode != 4 && mode != 5 && mode != 6) continue;  // points and lines are skipped
+        if (mode == TINYGLTF_MODE_POINTS) continue;  // points are skipped
         Primitive p;
         read_primitive(r, prim, p);
         const Index base = static_cast<Index>(mesh.positions.size());
@@ -409,6 +417,10 @@ Mesh read_gltf(std::string_view data, const std::string& name, bool binary, cons
           Index a = base + p.triangles[t], b = base + p.triangles[t + 1], c = base + p.triangles[t + 2];
           if (flip) std::swap(b, c);
           mesh.add_face({a, b, c});
+        }
+        for (auto& line : p.lines) {
+          for (Index& v : line) v += base;
+          mesh.polylines.push_back(std::move(line));
         }
       }
     }

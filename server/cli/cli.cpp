@@ -3,6 +3,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -37,6 +38,11 @@ const char* kUsage =
     "  facet decimate IN OUT (--ratio R | --faces N | --max-error E) [--preserve-boundary]\n"
     "                [--placement optimal|midpoint|endpoint] [--cost quadric|view --eye X,Y,Z] [--ellipsoids N]\n"
     "                                             quadric error metric edge collapse\n"
+    "  facet subdivide IN OUT --scheme loop|catmull-clark|adaptive [--levels N]\n"
+    "                [--eye X,Y,Z --target X,Y,Z --up X,Y,Z --fov DEG --aspect A --near N --far F]\n"
+    "                [--viewport WxH] [--max-pixel-area A]\n"
+    "                                             Loop / Catmull–Clark (OpenSubdiv rules) or view-adaptive\n"
+    "  facet curve   SPEC.json OUT                Bézier, Hermite or B-spline (SPEC: the curve job's params)\n"
     "  facet job-types [--json]                   list job types and their parameter schemas\n"
     "  facet version\n"
     "\n"
@@ -56,6 +62,38 @@ struct Args {
   std::optional<int> position_bits;
   jobs::json params = jobs::json::object();  // job parameters given as flags (decimate)
 };
+
+// A flag's number; UsageError naming the flag otherwise.
+double number(const std::string& flag, const std::string& v) {
+  try {
+    std::size_t used = 0;
+    const double d = std::stod(v, &used);
+    if (used != v.size() || !std::isfinite(d)) throw std::invalid_argument(v);
+    return d;
+  } catch (const std::exception&) {
+    throw UsageError(flag + " needs a number, got '" + v + "'");
+  }
+}
+
+// `count` numbers separated by `sep`, as in --eye 1,2,3 or --viewport 1920x1080.
+json numbers(const std::string& flag, const std::string& v, std::size_t count, char sep) {
+  const std::string what = count == 3 ? "X,Y,Z" : "WxH";
+  auto bad = [&] { return UsageError(flag + " needs " + what + ", got '" + v + "'"); };
+  json out = json::array();
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t end = v.find(sep, start);
+    try {
+      out.push_back(number(flag, v.substr(start, end == std::string::npos ? std::string::npos : end - start)));
+    } catch (const UsageError&) {
+      throw bad();
+    }
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  if (out.size() != count) throw bad();
+  return out;
+}
 
 Args parse_args(int argc, char** argv, int first) {
   Args a;
@@ -77,49 +115,38 @@ Args parse_args(int argc, char** argv, int first) {
       const std::string v = value();
       if (v.empty() || v.find_first_not_of("0123456789") != std::string::npos) throw UsageError("--ellipsoids needs a count, got '" + v + "'");
       a.params["quadric_ellipsoids"] = std::stoll(v);
-    } else if (s == "--eye") {
-      const std::string v = value();
-      jobs::json eye = jobs::json::array();
-      std::size_t start = 0;
-      try {
-        while (start <= v.size()) {
-          const std::size_t comma = v.find(',', start);
-          const std::string part = v.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-          std::size_t used = 0;
-          eye.push_back(std::stod(part, &used));
-          if (used != part.size()) throw std::invalid_argument(part);
-          if (comma == std::string::npos) break;
-          start = comma + 1;
-        }
-      } catch (const std::exception&) {
-        throw UsageError("--eye needs X,Y,Z, got '" + v + "'");
-      }
-      if (eye.size() != 3) throw UsageError("--eye needs X,Y,Z, got '" + v + "'");
-      a.params["eye"] = eye;
-    }
-    else if (s == "--ratio" || s == "--faces" || s == "--max-error") {
-      const std::string v = value();
+    } else if (s == "--eye" || s == "--target" || s == "--up") {
+      a.params[s.substr(2)] = numbers(s, value(), 3, ',');
+    } else if (s == "--ratio" || s == "--faces" || s == "--max-error") {
+      const double d = number(s, value());
       const char* key = s == "--ratio" ? "target_ratio" : s == "--faces" ? "target_faces" : "max_error";
-      try {
-        std::size_t used = 0;
-        const double d = std::stod(v, &used);
-        if (used != v.size()) throw std::invalid_argument(v);
-        if (s == "--faces") a.params[key] = static_cast<long long>(d);
-        else a.params[key] = d;
-        if (s == "--faces" && d != std::floor(d)) throw std::invalid_argument(v);
-      } catch (const std::exception&) {
-        throw UsageError(s + " needs a number, got '" + v + "'");
+      if (s == "--faces") {
+        if (d != std::floor(d)) throw UsageError(s + " needs a whole number");
+        a.params[key] = static_cast<long long>(d);
+      } else {
+        a.params[key] = d;
       }
+    } else if (s == "--scheme") {
+      std::string v = value();
+      for (char& c : v)
+        if (c == '-') c = '_';
+      a.params["scheme"] = v;
+    } else if (s == "--levels") {
+      const double d = number(s, value());
+      if (d != std::floor(d)) throw UsageError(s + " needs a whole number");
+      a.params["levels"] = static_cast<long long>(d);
+    } else if (s == "--fov" || s == "--aspect" || s == "--near" || s == "--far") {
+      a.params[s == "--fov" ? "fov_deg" : s.substr(2)] = number(s, value());
+    } else if (s == "--viewport") {
+      const json wh = numbers(s, value(), 2, 'x');
+      a.params["viewport"] = {static_cast<long long>(wh[0].get<double>()), static_cast<long long>(wh[1].get<double>())};
+    } else if (s == "--max-pixel-area") {
+      a.params["max_pixel_area"] = number(s, value());
     }
     else if (s == "--position-bits") {
-      const std::string v = value();
-      try {
-        std::size_t used = 0;
-        a.position_bits = std::stoi(v, &used);
-        if (used != v.size()) throw std::invalid_argument(v);
-      } catch (const std::exception&) {
-        throw UsageError("--position-bits needs an integer, got '" + v + "'");
-      }
+      const double d = number(s, value());
+      if (d != std::floor(d)) throw UsageError(s + " needs an integer");
+      a.position_bits = static_cast<int>(d);
     } else if (s.size() > 1 && s[0] == '-') throw UsageError("unknown option " + s);
     else a.positional.push_back(s);
   }
@@ -149,6 +176,10 @@ int execute(const json& doc, const std::string& source, const std::filesystem::p
     input_path = p.string();
     input = io::read_mesh_file(input_path);
   }
+  jobs::JobLimits limits;
+  if (const char* v = std::getenv("FACET_MAX_FACES")) limits.max_faces = std::strtoull(v, nullptr, 10);
+  if (const char* v = std::getenv("FACET_MAX_GRID_CELLS")) limits.max_grid_cells = std::strtoull(v, nullptr, 10);
+  jobs::check_job_size(*spec.type, input ? jobs::mesh_stats(*input) : json(), spec.params, limits);
   if (!args.out.empty() && io::format_from_path(args.out) == io::Format::Unknown)
     throw UsageError(args.out + ": unknown output format (use .glb, .gltf, .obj, .ply, .off or .stl)");
 
@@ -211,18 +242,7 @@ int execute(const json& doc, const std::string& source, const std::filesystem::p
   return 0;
 }
 
-int cmd_run(const Args& a) {
-  if (a.positional.size() != 1) throw UsageError("run needs one JOB.json");
-  const std::string& path = a.positional[0];
-  const std::string text = io::read_file(path, 64u << 20);
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw InvalidInput(path + ": invalid JSON: " + std::string(e.what()).substr(std::string(e.what()).find(']') + 2));
-  }
-  return execute(doc, path, std::filesystem::path(path).parent_path(), a, false);
-}
+
 
 int cmd_info(const Args& a) {
   if (a.positional.size() != 1) throw UsageError("info needs one MESH");
@@ -246,6 +266,50 @@ int cmd_decimate(Args a) {
     throw UsageError("decimate needs --ratio R, --faces N or --max-error E");
   a.out = a.positional[1];
   return execute({{"type", "decimate"}, {"input", {{"mesh", a.positional[0]}}}, {"params", a.params}}, "decimate", ".", a, false);
+}
+
+int cmd_subdivide(Args a) {
+  if (a.positional.size() != 2) throw UsageError("subdivide needs IN and OUT");
+  if (!a.params.contains("scheme")) throw UsageError("subdivide needs --scheme loop|catmull-clark|adaptive");
+  // The camera flags go into params.camera.
+  json camera = json::object();
+  for (const char* key : {"eye", "target", "up", "fov_deg", "aspect", "near", "far"})
+    if (a.params.contains(key)) {
+      camera[key] = a.params[key];
+      a.params.erase(key);
+    }
+  if (!camera.empty()) a.params["camera"] = camera;
+  a.out = a.positional[1];
+  return execute({{"type", "subdivide"}, {"input", {{"mesh", a.positional[0]}}}, {"params", a.params}}, "subdivide", ".", a, false);
+}
+
+// A JSON file; InvalidInput naming the file and the position of a syntax error.
+json read_json(const std::string& path) {
+  const std::string text = io::read_file(path, 64u << 20);
+  try {
+    return json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw InvalidInput(path + ": invalid JSON: " + std::string(e.what()).substr(std::string(e.what()).find(']') + 2));
+  }
+}
+
+// A file holding either the params of a `type` job or the whole job document.
+json read_spec(const std::string& path, const std::string& type) {
+  json doc = read_json(path);
+  if (doc.is_object() && doc.contains("type")) return doc;
+  return {{"type", type}, {"params", std::move(doc)}};
+}
+
+int cmd_run(const Args& a) {
+  if (a.positional.size() != 1) throw UsageError("run needs one JOB.json");
+  const std::string& path = a.positional[0];
+  return execute(read_json(path), path, std::filesystem::path(path).parent_path(), a, false);
+}
+
+int cmd_curve(Args a) {
+  if (a.positional.size() != 2) throw UsageError("curve needs SPEC.json and OUT");
+  a.out = a.positional[1];
+  return execute(read_spec(a.positional[0], "curve"), a.positional[0], std::filesystem::path(a.positional[0]).parent_path(), a, false);
 }
 
 int cmd_job_types(const Args& a) {
@@ -289,6 +353,8 @@ int main(int argc, char** argv) {
     if (cmd == "info") return cmd_info(a);
     if (cmd == "convert") return cmd_convert(a);
     if (cmd == "decimate") return cmd_decimate(a);
+    if (cmd == "subdivide") return cmd_subdivide(a);
+    if (cmd == "curve") return cmd_curve(a);
     if (cmd == "job-types") return cmd_job_types(a);
     throw UsageError("unknown command '" + cmd + "' (try facet --help)");
   } catch (const Cancelled&) {

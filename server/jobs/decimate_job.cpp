@@ -23,8 +23,7 @@ json decimate_schema() {
        {"prevent_flips", bool_param(d.prevent_flips, "Reject collapses that turn a face by more than about 80 degrees.")},
        {"cost", enum_param({"quadric", "view"}, "quadric",
                            "Order of collapses: quadric error, or view-dependent (far from eye and dense first) so detail stays where the camera looks.")},
-       {"eye", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}, {"default", {d.eye.x(), d.eye.y(), d.eye.z()}},
-                {"description", "Camera position for cost view, model units."}}},
+       {"eye", vec3_param({d.eye.x(), d.eye.y(), d.eye.z()}, "Camera position for cost view, model units.")},
        {"quadric_ellipsoids", int_param(0, 0, 100000, "Add a node with the error ellipsoids of the N vertices with the largest quadric error.")}});
 }
 
@@ -46,7 +45,7 @@ JobResult run_decimate(const Mesh* input, const json& params, Progress& progress
   o.placement = placement == "midpoint" ? Placement::Midpoint : placement == "endpoint" ? Placement::Endpoint : Placement::Optimal;
   o.prevent_flips = params["prevent_flips"];
   o.cost = params["cost"] == "view" ? CollapseCost::View : CollapseCost::Quadric;
-  o.eye = Vec3d(params["eye"][0].get<double>(), params["eye"][1].get<double>(), params["eye"][2].get<double>());
+  o.eye = vec3_of(params["eye"]);
   o.quadric_ellipsoids = params["quadric_ellipsoids"].get<std::size_t>();
   DecimateResult r = decimate(*input, o, progress);
   progress.update("measure", 1.0);

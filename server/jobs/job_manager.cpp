@@ -60,8 +60,10 @@ JobManager::~JobManager() { shutdown(std::chrono::milliseconds(0)); }
 
 JobRecord JobManager::submit(const JobSpec& spec) {
   if (!accepting_) throw std::runtime_error("the server is shutting down");
-  if (spec.mesh && !store_.get_mesh(*spec.mesh))
+  std::optional<MeshRecord> input;
+  if (spec.mesh && !(input = store_.get_mesh(*spec.mesh)))
     throw ParamErrors(std::vector<ParamError>{{"/input/mesh", "no mesh with id '" + *spec.mesh + "'"}});
+  check_job_size(*spec.type, input ? input->stats : json(), spec.params, {limits_.max_faces, limits_.max_grid_cells});
   auto live = std::make_shared<Live>();
   JobRecord& r = live->rec;
   r.id = random_id("j-");

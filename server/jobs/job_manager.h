@@ -35,10 +35,6 @@ struct QueueFull : std::runtime_error {
   double retry_after_seconds;
 };
 
-//! The input is valid but over a configured limit, or undecodable (422).
-struct Unprocessable : InvalidInput {
-  using InvalidInput::InvalidInput;
-};
 
 struct JobCounts {
   std::map<std::pair<std::string, std::string>, std::uint64_t> finished;  //!< (type, status) → count

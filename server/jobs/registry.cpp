@@ -16,6 +16,8 @@ const JobRegistry& JobRegistry::builtin() {
     register_analyze_job(r);
     register_convert_job(r);
     register_decimate_job(r);
+    register_subdivide_job(r);
+    register_curve_job(r);
     return r;
   }();
   return registry;
@@ -65,6 +67,22 @@ JobSpec parse_job(const json& doc, const JobRegistry& registry) {
   if (!errors.empty()) throw ParamErrors(errors);
   spec.params = apply_defaults(spec.type->schema, params);
   return spec;
+}
+
+}  // namespace facet::jobs
+
+namespace facet::jobs {
+
+void check_job_size(const JobType& type, const json& input_stats, const json& params, const JobLimits& limits) {
+  if (!type.size) return;
+  const JobSize s = type.size(input_stats, params);
+  if (s.faces > limits.max_faces)
+    throw Unprocessable("the " + type.name + " job would make " + std::to_string(s.faces) + " faces, over the limit of " +
+                        std::to_string(limits.max_faces) + " (raise it with --max-faces or FACET_MAX_FACES)");
+  if (s.grid_cells > limits.max_grid_cells)
+    throw Unprocessable("the " + type.name + " job would use a grid of " + std::to_string(s.grid_cells) +
+                        " cells, over the limit of " + std::to_string(limits.max_grid_cells) +
+                        " (raise it with --max-grid-cells or FACET_MAX_GRID_CELLS)");
 }
 
 }  // namespace facet::jobs

@@ -25,6 +25,23 @@ struct JobResult {
   io::WriteOptions write;    //!< how the result mesh is to be encoded
 };
 
+//! The input is valid but over a configured limit, or undecodable (422).
+struct Unprocessable : InvalidInput {
+  using InvalidInput::InvalidInput;
+};
+
+//! What a job would make, checked against the limits before it runs.
+struct JobSize {
+  std::uint64_t faces = 0;       //!< faces of the result mesh
+  std::uint64_t grid_cells = 0;  //!< cells of the largest grid
+};
+
+//! The limits a job must stay within (the server's --max-faces and --max-grid-cells).
+struct JobLimits {
+  std::uint64_t max_faces = 50'000'000;
+  std::uint64_t max_grid_cells = std::uint64_t(512) * 512 * 512;
+};
+
 struct JobType {
   std::string name;
   std::string summary;
@@ -36,7 +53,13 @@ struct JobType {
   //! Checks across parameters that a JSON Schema does not express (e.g. "one of"); errors
   //! name the fields with pointers relative to params ("/target_ratio"). Optional.
   std::function<std::vector<ParamError>(const json& params)> check = nullptr;
+  //! Estimates the result's size from the input's mesh_stats (null without input) and
+  //! the params, so a job over the limits is refused before it runs. Optional.
+  std::function<JobSize(const json& input_stats, const json& params)> size = nullptr;
 };
+
+//! Throws Unprocessable when `type`'s estimated size is over `limits`.
+void check_job_size(const JobType& type, const json& input_stats, const json& params, const JobLimits& limits);
 
 class JobRegistry {
  public:
@@ -60,6 +83,9 @@ struct JobSpec {
 //! Parses and validates a job document; throws ParamErrors with pointers into it.
 JobSpec parse_job(const json& doc, const JobRegistry& registry = JobRegistry::builtin());
 
+//! A validated [x, y, z] parameter as a vector.
+inline Vec3d vec3_of(const json& a) { return {a[0].get<double>(), a[1].get<double>(), a[2].get<double>()}; }
+
 //! Summary figures of a mesh: counts, bounding box, attributes.
 json mesh_stats(const Mesh& mesh);
 
@@ -70,5 +96,7 @@ std::string encode_result(const JobResult& result, io::Format format, const std:
 void register_analyze_job(JobRegistry& registry);
 void register_convert_job(JobRegistry& registry);
 void register_decimate_job(JobRegistry& registry);
+void register_subdivide_job(JobRegistry& registry);
+void register_curve_job(JobRegistry& registry);
 
 }  // namespace facet::jobs

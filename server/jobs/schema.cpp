@@ -24,6 +24,22 @@ json optional_number_param(double min, double max, const std::string& descriptio
   j[exclusive_min ? "exclusiveMinimum" : "minimum"] = min;
   return j;
 }
+json vec3_param(const std::array<double, 3>& def, const std::string& description) {
+  return {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3},
+          {"default", def}, {"description", description}};
+}
+
+json points_param(std::size_t min_items, const std::string& description) {
+  return {{"type", "array"},
+          {"items", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}}},
+          {"minItems", min_items},
+          {"description", description}};
+}
+
+json object_param(const std::string& description, json properties) {
+  return {{"type", "object"}, {"properties", std::move(properties)}, {"additionalProperties", false}, {"description", description}};
+}
+
 json params_schema(const std::string& title, const std::string& description, json properties) {
   return {{"$schema", "https://json-schema.org/draft/2020-12/schema"},
           {"title", title},
@@ -140,6 +156,8 @@ json apply_defaults(const json& schema, const json& params) {
   json out = params.is_object() ? params : json::object();
   for (auto it = schema["properties"].begin(); it != schema["properties"].end(); ++it)
     if (!out.contains(it.key()) && it.value().contains("default")) out[it.key()] = it.value()["default"];
+    else if (it.value().value("type", "") == "object" && it.value().contains("properties"))
+      out[it.key()] = apply_defaults(it.value(), out.value(it.key(), json::object()));  // nested objects
   return out;
 }
 

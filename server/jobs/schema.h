@@ -3,6 +3,7 @@
 // taken from the C++ options struct, so the two cannot drift), and a validator for the
 // subset of JSON Schema those schemas use. Errors carry a JSON pointer to the bad field.
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,12 @@ json number_param(double def, double min, double max, const std::string& descrip
 //! Parameters without a default: absent unless given.
 json optional_int_param(long long min, long long max, const std::string& description);
 json optional_number_param(double min, double max, const std::string& description, bool exclusive_min = false);
+//! A point or vector [x, y, z].
+json vec3_param(const std::array<double, 3>& def, const std::string& description);
+//! An array of points [[x, y, z], ...] without a default.
+json points_param(std::size_t min_items, const std::string& description);
+//! A nested object of parameters (each with its default) and nothing else.
+json object_param(const std::string& description, json properties);
 //! The schema of a job type's params: an object with these properties and nothing else.
 json params_schema(const std::string& title, const std::string& description, json properties);
 

@@ -242,6 +242,29 @@ TEST(Api, DecimateJob) {
   EXPECT_EQ(out.num_faces(), rep["faces_out"].get<std::size_t>());
 }
 
+TEST(Api, SubdivideAndCurveJobs) {
+  TestServer s("subdivide");
+  const std::string mesh = upload(*s.client, file_bytes(data_path("hole_capsule.off")));
+  json done = submit(*s.client, {{"type", "subdivide"}, {"input", {{"mesh", mesh}}}, {"params", {{"scheme", "catmull_clark"}, {"levels", 2}}}}, "?wait=60");
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  EXPECT_EQ(done["result"]["report"]["faces_per_level"], json({76, 304, 1216}));
+  const Mesh out = io::read_mesh(s.client->Get(("/v1/jobs/" + done["id"].get<std::string>() + "/result?draco=false").c_str())->body, io::Format::Glb, "s.glb");
+  EXPECT_EQ(out.num_faces(), 2 * 1216u);  // quads arrive as triangles
+  // Over the face limit: refused before it runs.
+  const std::string fandisk = upload(*s.client, file_bytes(data_path("fandisk.obj")));
+  auto big = s.client->Post("/v1/jobs", json{{"type", "subdivide"}, {"input", {{"mesh", fandisk}}}, {"params", {{"scheme", "loop"}, {"levels", 8}}}}.dump(), "application/json");
+  expect_problem(big, 422, "over the limit");
+  expect_problem(s.client->Post("/v1/jobs", json{{"type", "subdivide"}, {"input", {{"mesh", mesh}}}, {"params", {{"scheme", "adaptive"}, {"camera", {{"fov_deg", 200}}}}}}.dump(), "application/json"),
+                 400, "/params/camera/fov_deg");
+  // A curve needs no input mesh; its result is a LINE_STRIP.
+  done = submit(*s.client, {{"type", "curve"}, {"params", {{"kind", "bspline"}, {"points", {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 1, 1}}}}}}, "?wait=60");
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  EXPECT_EQ(done["result"]["report"]["points_out"], 64);
+  const Mesh line = io::read_mesh(s.client->Get(("/v1/jobs/" + done["id"].get<std::string>() + "/result").c_str())->body, io::Format::Glb, "c.glb");
+  ASSERT_EQ(line.polylines.size(), 1u);
+  EXPECT_EQ(line.polylines[0].size(), 64u);
+}
+
 TEST(Api, CancelQueuedAndRunningJobs) {
   http::ServerOptions o;
   o.workers = 1;

@@ -159,6 +159,62 @@ TEST(Cli, Decimate) {
   expect_bad(run("decimate " + data_path("kitten.off") + " " + output_path("k.glb") + " --faces x"), "--faces needs a number");
 }
 
+TEST(Cli, SubdivideEverySchemeIntoValidGlb) {
+  const std::string cc = output_path("spot_cc3.glb");
+  CliRun r = run("subdivide " + data_path("spot_control_mesh.obj") + " " + cc + " --scheme catmull-clark --levels 3 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  json rep = json::parse(r.out)["result"]["report"];
+  EXPECT_EQ(rep["faces_per_level"], json({180, 732, 2928, 11712}));
+  const CliRun info = run("info " + cc + " --json");
+  EXPECT_EQ(json::parse(info.out)["result"]["report"]["genus"], 0);
+  EXPECT_EQ(json::parse(info.out)["result"]["report"]["closed"], true);
+  r = run("subdivide " + data_path("kitten.off") + " " + output_path("kitten_loop2.glb") + " --scheme loop --levels 2 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(json::parse(r.out)["result"]["report"]["faces_per_level"][2], 80000);
+  r = run("subdivide " + data_path("kitten.off") + " " + output_path("kitten_adaptive.glb") +
+          " --scheme adaptive --levels 2 --eye 0,40,200 --target 0,40,0 --up 0,1,0 --fov 40 --aspect 1 --viewport 640x640 --max-pixel-area 8 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  rep = json::parse(r.out)["result"]["report"];
+  EXPECT_GT(rep["faces_culled"]["backface"].get<int>(), 0);
+  EXPECT_GT(rep["faces_refined"].get<int>(), 0);
+  EXPECT_EQ(json::parse(r.out)["params"]["camera"]["fov_deg"], 40.0);
+  expect_bad(run("subdivide " + data_path("kitten.off") + " " + output_path("k.glb")), "--scheme");
+  expect_bad(run("subdivide " + data_path("catmark_cube.obj") + " " + output_path("k.glb") + " --scheme loop"), "triangle mesh");
+  expect_bad(run("subdivide " + data_path("kitten.off") + " " + output_path("k.glb") + " --scheme loop --levels 9"), "/params/levels");
+  expect_bad(run("subdivide " + data_path("kitten.off") + " " + output_path("k.glb") + " --scheme loop --levels 8"), "over the limit");
+  expect_bad(run("subdivide " + data_path("kitten.off") + " " + output_path("k.glb") + " --scheme adaptive --viewport 10"), "--viewport needs WxH");
+  EXPECT_FALSE(std::filesystem::exists(output_path("k.glb")));
+}
+
+TEST(Cli, CurvesAsPolylinesAndTubes) {
+  const std::string spec = write_temp("bezier.json", R"({"kind": "bezier", "points": [[0,0,0],[1,2,0],[3,2,0],[4,0,1]], "samples": 101})");
+  CliRun r = run("curve " + spec + " " + output_path("bezier_line.glb") + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  json rep = json::parse(r.out)["result"]["report"];
+  EXPECT_EQ(rep["points_out"], 101);
+  EXPECT_LT(rep["casteljau_max_difference"].get<double>(), 1e-12);
+  EXPECT_LT(rep["basis_sum_max_error"].get<double>(), 1e-12);
+  // The whole job document works too, through `curve` and `run`.
+  const std::string job = write_temp("hermite_job.json", R"({"type": "curve", "params": {"kind": "hermite",
+      "points": [[0,0,0],[1,1,0],[2,0,0]], "tangents": [[1,0,0],[1,0,0],[1,0,0]], "tube_radius": 0.1}})");
+  r = run("run " + job + " -o " + output_path("hermite_tube.glb") + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(json::parse(r.out)["result"]["report"]["tube"], true);
+  const CliRun info = run("info " + output_path("hermite_tube.glb") + " --json");
+  EXPECT_EQ(json::parse(info.out)["result"]["report"]["closed"], true);
+  const std::string bs = write_temp("bspline.json", R"({"kind": "bspline", "method": "subdivide", "levels": 5, "points": [[0,0,0],[1,0,0],[1,1,0],[1,1,1],[0,1,1]]})");
+  r = run("curve " + bs + " " + output_path("bspline_line.gltf") + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_GT(json::parse(r.out)["result"]["report"]["limit_max_distance"].get<double>(), 0);
+  expect_bad(run("curve " + write_temp("h.json", R"({"kind": "hermite", "points": [[0,0,0],[1,1,0]]})") + " " + output_path("c.glb")),
+             "/params/tangents: is required");
+  expect_bad(run("curve " + write_temp("b.json", R"({"kind": "bspline", "points": [[0,0,0],[1,1,0],[2,0,0]]})") + " " + output_path("c.glb")),
+             "at least 4 points");
+  expect_bad(run("curve " + write_temp("p.json", R"({"points": [[0,0],[1,1,0]]})") + " " + output_path("c.glb")), "/params/points/0");
+  expect_bad(run("curve " + write_temp("n.json", R"({"kind": "bezier"})") + " " + output_path("c.glb")), "/params/points: is required");
+  EXPECT_FALSE(std::filesystem::exists(output_path("c.glb")));
+}
+
 TEST(Cli, UsageAndJobErrors) {
   expect_bad(run("frobnicate"), "unknown command");
   expect_bad(run("info"), "info needs");
