@@ -1,5 +1,6 @@
 # Benchmarks against peer libraries (installed by scripts/bench, not by CI):
-# tinyobjloader, meshoptimizer; the draco_encoder CLI and wrk are driven by scripts/bench.
+# tinyobjloader, meshoptimizer, OpenSubdiv, OpenMesh, CGAL; the draco_encoder CLI and wrk
+# are driven by scripts/bench.
 find_path(TINYOBJ_INCLUDE tiny_obj_loader.h)
 find_library(TINYOBJ_LIB tinyobjloader)
 if(NOT TINYOBJ_INCLUDE OR NOT TINYOBJ_LIB)
@@ -10,3 +11,14 @@ add_executable(facet_bench facet_bench.cpp)
 target_include_directories(facet_bench PRIVATE ${TINYOBJ_INCLUDE} ${PROJECT_SOURCE_DIR})
 target_link_libraries(facet_bench PRIVATE facet_jobs ${TINYOBJ_LIB} meshoptimizer::meshoptimizer)
 target_compile_definitions(facet_bench PRIVATE FACET_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data" FACET_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}")
+
+# Subdivision against OpenSubdiv, OpenMesh and CGAL. Debian's OpenSubdivConfig.cmake names
+# static archives the package does not ship, so the shared library is found directly.
+find_library(OSD_CPU osdCPU REQUIRED)
+find_library(OPENMESH_CORE OpenMeshCore REQUIRED)
+find_library(OPENMESH_TOOLS OpenMeshTools REQUIRED)
+find_package(CGAL REQUIRED)
+add_executable(subdivide_bench subdivide_bench.cpp)
+target_include_directories(subdivide_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(subdivide_bench PRIVATE _USE_MATH_DEFINES)
+target_link_libraries(subdivide_bench PRIVATE facet_io ${OSD_CPU} ${OPENMESH_TOOLS} ${OPENMESH_CORE} CGAL::CGAL)

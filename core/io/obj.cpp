@@ -1,6 +1,8 @@
 // Wavefront OBJ: polygons are kept as they are; v/vt/vn indices (negative ones relative to
 // the end) become per-corner attributes; `l` lines become polylines; `v x y z r g b` colours
-// are read; o, g, s, usemtl, mtllib, t (crease tags) and other statements are skipped.
+// are read; `t crease 2/1/0 V0 V1 SHARPNESS` and `t corner 1/1/0 V SHARPNESS` (OpenSubdiv's
+// tags, 0-based vertex indices) become sharpness tags; o, g, s, usemtl, mtllib, other tags
+// and other statements are skipped.
 
 #include <charconv>
 #include <cmath>
@@ -92,8 +94,26 @@ Mesh read_obj(std::string_view data, const std::string& name) {
         pl.push_back(resolve(tok.substr(0, tok.find('/')), mesh.positions.size(), in, "vertex index"));
       }
       if (pl.size() < 2) in.fail("a line needs at least two vertices");
+    } else if (tok == "t") {
+      std::string_view tag, counts;
+      if (!next_token(s, tag) || !next_token(s, counts)) continue;
+      const bool crease = tag == "crease", corner = tag == "corner";
+      if (!crease && !corner) continue;  // interpolateboundary, hole, creasemethod, ...
+      if (counts != (crease ? "2/1/0" : "1/1/0"))
+        in.fail(std::string("t ") + std::string(tag) + " needs " + (crease ? "2/1/0 V0 V1" : "1/1/0 V") + " SHARPNESS");
+      long long v[2] = {0, 0};
+      for (int k = 0; k < (crease ? 2 : 1); ++k) {
+        if (!next_token(s, tok)) in.fail("t " + std::string(tag) + ": missing vertex index");
+        v[k] = parse_int(tok, in, "tag vertex index");
+        if (v[k] < 0 || v[k] >= (1ll << 32) - 1) in.fail("tag vertex index " + std::string(tok) + " out of range");
+      }
+      if (!next_token(s, tok)) in.fail("t " + std::string(tag) + ": missing sharpness");
+      const double sharpness = parse_double(tok, in, "sharpness");
+      if (!(sharpness >= 0) || !std::isfinite(sharpness)) in.fail("sharpness must be a finite number ≥ 0");
+      if (crease) mesh.edge_sharpness.push_back({Index(v[0]), Index(v[1]), float(sharpness)});
+      else mesh.vertex_sharpness.push_back({Index(v[0]), float(sharpness)});
     }
-    // Everything else (o, g, s, usemtl, mtllib, t, vp, p, ...) is accepted and skipped.
+    // Everything else (o, g, s, usemtl, mtllib, vp, p, ...) is accepted and skipped.
   }
   if (any_color) {
     vertex_colors.resize(mesh.positions.size(), Vec4f(1, 1, 1, 1));
@@ -172,6 +192,13 @@ std::string write_obj(const Mesh& mesh) {
     out += 'l';
     for (Index v : line) { out += ' '; append_uint(out, v + 1); }
     out += '\n';
+  }
+  for (const auto& e : mesh.edge_sharpness) {
+    out += "t crease 2/1/0 "; append_uint(out, e.a); out += ' '; append_uint(out, e.b); out += ' ';
+    append_float(out, e.sharpness); out += '\n';
+  }
+  for (const auto& c : mesh.vertex_sharpness) {
+    out += "t corner 1/1/0 "; append_uint(out, c.v); out += ' '; append_float(out, c.sharpness); out += '\n';
   }
   return out;
 }

@@ -53,6 +53,14 @@ void Mesh::validate(const std::string& what) const {
   for (const auto& line : polylines)
     for (Index v : line)
       if (v >= positions.size()) throw InvalidInput(what + ": polyline index out of range");
+  for (const auto& e : edge_sharpness)
+    if (e.a >= positions.size() || e.b >= positions.size() || e.a == e.b || !(e.sharpness >= 0) || !std::isfinite(e.sharpness))
+      throw InvalidInput(what + ": crease tag on edge (" + std::to_string(e.a) + ", " + std::to_string(e.b) +
+                         ") needs two distinct vertices in range and a finite sharpness ≥ 0");
+  for (const auto& c : vertex_sharpness)
+    if (c.v >= positions.size() || !(c.sharpness >= 0) || !std::isfinite(c.sharpness))
+      throw InvalidInput(what + ": corner tag on vertex " + std::to_string(c.v) +
+                         " needs a vertex in range and a finite sharpness ≥ 0");
   validate_attribute(normals, *this, what, "normals");
   validate_attribute(texcoords, *this, what, "texcoords");
   validate_attribute(colors, *this, what, "colors");

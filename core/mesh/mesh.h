@@ -31,6 +31,17 @@ struct Attribute {
   const T& at(Index c, Index v) const { return per_corner() ? values[indices[c]] : values[v]; }
 };
 
+//! Sharpness tags for subdivision, with OpenSubdiv's meaning: an edge or vertex of sharpness
+//! s stays creased for s levels (fractional values blend), and s ≥ 10 is infinitely sharp.
+struct EdgeSharpness {
+  Index a, b;  //!< the edge's vertices (either order)
+  float sharpness;
+};
+struct VertexSharpness {
+  Index v;
+  float sharpness;
+};
+
 struct Mesh {
   std::vector<Vec3f> positions;
   std::vector<Index> face_offsets{0};  //!< size F+1: face f spans corners [f], [f+1])
@@ -39,6 +50,8 @@ struct Mesh {
   Attribute<Vec2f> texcoords;
   Attribute<Vec4f> colors;  //!< linear RGBA in 0..1
   std::vector<std::vector<Index>> polylines;  //!< line strips over positions (curves)
+  std::vector<EdgeSharpness> edge_sharpness;      //!< crease tags (OBJ `t crease`)
+  std::vector<VertexSharpness> vertex_sharpness;  //!< corner tags (OBJ `t corner`)
 
   std::size_t num_vertices() const { return positions.size(); }
   std::size_t num_faces() const { return face_offsets.size() - 1; }

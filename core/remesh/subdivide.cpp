@@ -1,15 +1,23 @@
 #include "core/remesh/subdivide.h"
 
 #include <array>
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <unordered_map>
 
 #include "core/mesh/errors.h"
 #include "core/mesh/mesh_ops.h"
 
 namespace facet {
 namespace {
+
+// OpenSubdiv's SHARPNESS_INFINITE: tags at or above it never decay.
+constexpr float kInfinitelySharp = 10.0f;
+
+// The sharpness a tag has one level down (OpenSubdiv's uniform creasing method).
+inline float decrement(float s) { return s >= kInfinitelySharp ? kInfinitelySharp : s > 1 ? s - 1 : 0.0f; }
 
 // One level of the refinement: faces, their edges, and edge valences. Faces are given by
 // `offsets` unless every face has `face_size` corners (after one level, always).
@@ -21,6 +29,8 @@ struct Level {
   std::vector<Index> fedges;          // per corner: the edge to the next corner
   std::vector<Index> everts;          // two per edge, in the order it was first met
   std::vector<std::uint8_t> enfaces;  // faces per edge, saturating at 255
+  // Sharpness tags, per edge and per vertex, while any is left (else both empty).
+  std::vector<float> esharp, vsharp;
 
   std::size_t num_faces() const {
     return face_size ? fverts.size() / face_size : offsets.size() - 1;
@@ -28,8 +38,19 @@ struct Level {
   std::size_t num_edges() const { return enfaces.size(); }
   Index begin(std::size_t f) const { return face_size ? Index(f * face_size) : offsets[f]; }
   Index end(std::size_t f) const { return face_size ? Index((f + 1) * face_size) : offsets[f + 1]; }
+  bool creased() const { return !esharp.empty(); }
   // An edge with other than two faces is infinitely sharp (boundary or non-manifold).
-  bool sharp(Index e) const { return enfaces[e] != 2; }
+  float edge_sharpness(Index e) const {
+    return enfaces[e] != 2 ? kInfinitelySharp : esharp.empty() ? 0.0f : esharp[e];
+  }
+  // Drops the tags once all have decayed, so the rest runs the untagged rules.
+  void drop_spent_tags() {
+    auto zero = [](float x) { return x <= 0; };
+    if (std::all_of(esharp.begin(), esharp.end(), zero) && std::all_of(vsharp.begin(), vsharp.end(), zero)) {
+      esharp.clear();
+      vsharp.clear();
+    }
+  }
 };
 
 // Edges in order of first appearance over the corners, through an open-addressing table.
@@ -66,48 +87,124 @@ void build_edges(Level& level) {
   }
 }
 
-// Per-vertex sums over incident edges that every vertex rule needs.
+// Level 0's tags from the mesh; tags on pairs of vertices that are not an edge are ignored
+// (as OpenSubdiv's factory does, with a warning there).
+void apply_tags(const Mesh& mesh, Level& level) {
+  if (mesh.edge_sharpness.empty() && mesh.vertex_sharpness.empty()) return;
+  level.esharp.assign(level.num_edges(), 0.0f);
+  level.vsharp.assign(level.num_vertices, 0.0f);
+  std::unordered_map<std::uint64_t, Index> edge_of;
+  edge_of.reserve(level.num_edges());
+  for (std::size_t e = 0; e < level.num_edges(); ++e) {
+    const Index u = level.everts[2 * e], v = level.everts[2 * e + 1];
+    edge_of[(std::uint64_t(std::min(u, v)) << 32) | std::max(u, v)] = Index(e);
+  }
+  for (const auto& t : mesh.edge_sharpness) {
+    auto it = edge_of.find((std::uint64_t(std::min(t.a, t.b)) << 32) | std::max(t.a, t.b));
+    if (it != edge_of.end()) level.esharp[it->second] = std::min(t.sharpness, kInfinitelySharp);
+  }
+  for (const auto& t : mesh.vertex_sharpness) level.vsharp[t.v] = std::min(t.sharpness, kInfinitelySharp);
+  level.drop_spent_tags();
+}
+
+// Per-vertex sums over incident edges that the vertex rules need: all neighbours, those
+// across sharp edges (sharpness > 0) and, with tags, those across edges still sharp one
+// level down, and the sharpness of the edges that turn smooth there (for the blend).
 struct VertexSums {
   std::vector<Vec3d> all;    // other ends of all edges (Catmull–Clark adds the face points)
   std::vector<Vec3d> sharp;  // other ends of the sharp edges
   std::vector<std::uint32_t> valence, sharp_valence;
+  std::vector<Vec3d> child_sharp;  // with tags only
+  std::vector<std::uint32_t> child_sharp_valence, transitions;
+  std::vector<float> transition_sharpness;
 };
 
 VertexSums vertex_sums(const Level& L, const std::vector<Vec3d>& P) {
   VertexSums s;
   const std::size_t V = L.num_vertices;
+  const bool tags = L.creased();
   s.all.assign(V, Vec3d::Zero());
   s.sharp.assign(V, Vec3d::Zero());
   s.valence.assign(V, 0);
   s.sharp_valence.assign(V, 0);
+  if (tags) {
+    s.child_sharp.assign(V, Vec3d::Zero());
+    s.child_sharp_valence.assign(V, 0);
+    s.transitions.assign(V, 0);
+    s.transition_sharpness.assign(V, 0.0f);
+  }
   for (std::size_t e = 0; e < L.num_edges(); ++e) {
     const Index a = L.everts[2 * e], b = L.everts[2 * e + 1];
     s.all[a] += P[b];
     s.all[b] += P[a];
     ++s.valence[a];
     ++s.valence[b];
-    if (L.sharp(Index(e))) {
-      s.sharp[a] += P[b];
-      s.sharp[b] += P[a];
-      ++s.sharp_valence[a];
-      ++s.sharp_valence[b];
+    const float sharpness = L.edge_sharpness(Index(e));
+    if (sharpness <= 0) continue;
+    s.sharp[a] += P[b];
+    s.sharp[b] += P[a];
+    ++s.sharp_valence[a];
+    ++s.sharp_valence[b];
+    if (!tags) continue;
+    if (decrement(sharpness) > 0) {
+      s.child_sharp[a] += P[b];
+      s.child_sharp[b] += P[a];
+      ++s.child_sharp_valence[a];
+      ++s.child_sharp_valence[b];
+    } else {
+      s.transition_sharpness[a] += sharpness;
+      s.transition_sharpness[b] += sharpness;
+      ++s.transitions[a];
+      ++s.transitions[b];
     }
   }
   return s;
 }
 
-// The crease rule for a vertex with two sharp edges, and the corner rule for more; nullptr
-// leaves the vertex to the smooth rule of the scheme.
-inline bool sharp_vertex_rule(const VertexSums& s, Index v, const Vec3d& p, Vec3d& out) {
-  if (s.sharp_valence[v] == 2) {
-    out = (6.0 * p + s.sharp[v]) / 8.0;
-    return true;
+enum class Rule { Smooth, Crease, Corner };
+
+// OpenSubdiv's rule: a sharp vertex is a corner; else by its sharp edges: none or one
+// (a dart) smooth, two a crease, more a corner.
+inline Rule vertex_rule(float vertex_sharpness, std::uint32_t sharp_edges) {
+  if (vertex_sharpness > 0 || sharp_edges > 2) return Rule::Corner;
+  return sharp_edges == 2 ? Rule::Crease : Rule::Smooth;
+}
+
+// The new position of vertex v: the scheme's `smooth()` point, the crease rule
+// (v₋ + 6v + v₊)/8 or the corner rule (v stays). Where the rule one level down differs
+// (a semi-sharp tag decays), the two are blended by the mean sharpness of what decays,
+// as OpenSubdiv does.
+template <class Smooth>
+Vec3d vertex_point(const Level& L, const VertexSums& s, Index v, const Vec3d& p, Smooth smooth) {
+  if (s.valence[v] == 0) return p;
+  const float vs = L.creased() ? L.vsharp[v] : 0.0f;
+  const Rule parent = vertex_rule(vs, s.sharp_valence[v]);
+  if (parent == Rule::Smooth) return smooth();
+  const Vec3d sharp_point = parent == Rule::Crease ? Vec3d((6.0 * p + s.sharp[v]) / 8.0) : p;
+  if (!L.creased()) return sharp_point;  // boundaries never decay
+  const float child_vs = decrement(vs);
+  const Rule child = vertex_rule(child_vs, s.child_sharp_valence[v]);
+  if (child == parent) return sharp_point;
+  const Vec3d child_point = child == Rule::Smooth   ? smooth()
+                            : child == Rule::Crease ? Vec3d((6.0 * p + s.child_sharp[v]) / 8.0)
+                                                    : p;
+  double sum = s.transition_sharpness[v];
+  unsigned count = s.transitions[v];
+  if (vs > 0 && child_vs <= 0) {
+    sum += vs;
+    ++count;
   }
-  if (s.sharp_valence[v] > 2 || s.valence[v] == 0) {
-    out = p;
-    return true;
-  }
-  return false;
+  const double w = count ? std::min(1.0, sum / count) : 0.0;
+  return w * sharp_point + (1.0 - w) * child_point;
+}
+
+// An edge point: the scheme's smooth point, the midpoint when sharp (sharpness ≥ 1), and a
+// blend of the two for 0 < sharpness < 1.
+inline Vec3d edge_point(const Level& L, Index e, const Vec3d& a, const Vec3d& b, const Vec3d& smooth) {
+  const float s = L.edge_sharpness(e);
+  if (s <= 0) return smooth;
+  if (s >= 1) return 0.5 * (a + b);
+  return s * (0.5 * (a + b)) + (1.0 - s) * smooth;
 }
 
 // Catmull–Clark positions: vertices [0, V), face points [V, V+F), edge points [V+F, V+F+E).
@@ -131,25 +228,26 @@ void catmark_points(const Level& L, const std::vector<Vec3d>& P, std::vector<Vec
   for (std::size_t e = 0; e < E; ++e) {
     const Vec3d& a = P[L.everts[2 * e]];
     const Vec3d& b = P[L.everts[2 * e + 1]];
-    ep[e] = L.sharp(Index(e)) ? Vec3d(0.5 * (a + b)) : Vec3d(0.25 * (a + b + ep[e]));
+    ep[e] = edge_point(L, Index(e), a, b, 0.25 * (a + b + ep[e]));
   }
   for (std::size_t v = 0; v < V; ++v) {
-    if (sharp_vertex_rule(s, Index(v), P[v], Q[v])) continue;
-    // (n−2)/n v + Σ neighbours / n² + Σ face points / n²
-    const double n = s.valence[v];
-    Q[v] = ((n - 2.0) * P[v] + s.all[v] / n) / n;
+    // Smooth: (n−2)/n v + Σ neighbours / n² + Σ face points / n².
+    Q[v] = vertex_point(L, s, Index(v), P[v], [&] {
+      const double n = s.valence[v];
+      return Vec3d(((n - 2.0) * P[v] + s.all[v] / n) / n);
+    });
   }
 }
 
 // Loop's vertex rule: (1 − nβ) v + β Σ neighbours, β = (5/8 − (3/8 + cos(2π/n)/4)²) / n,
 // or the crease and corner rules at sharp vertices.
-Vec3d loop_vertex_point(const VertexSums& s, Index v, const Vec3d& p) {
-  Vec3d out;
-  if (sharp_vertex_rule(s, v, p, out)) return out;
-  const double n = s.valence[v];
-  const double t = 0.375 + 0.25 * std::cos(2.0 * std::numbers::pi / n);
-  const double beta = (0.625 - t * t) / n;
-  return (1.0 - n * beta) * p + beta * s.all[v];
+Vec3d loop_vertex_point(const Level& L, const VertexSums& s, Index v, const Vec3d& p) {
+  return vertex_point(L, s, v, p, [&] {
+    const double n = s.valence[v];
+    const double t = 0.375 + 0.25 * std::cos(2.0 * std::numbers::pi / n);
+    const double beta = (0.625 - t * t) / n;
+    return Vec3d((1.0 - n * beta) * p + beta * s.all[v]);
+  });
 }
 
 // Sums of the vertices opposite each edge over its triangles (Loop's edge rule).
@@ -167,7 +265,7 @@ void add_opposite_vertices(const Level& L, const std::vector<Vec3d>& P, Vec3d* o
 inline Vec3d loop_edge_point(const Level& L, const std::vector<Vec3d>& P, Index e, const Vec3d& opposite) {
   const Vec3d& a = P[L.everts[2 * e]];
   const Vec3d& b = P[L.everts[2 * e + 1]];
-  return L.sharp(e) ? Vec3d(0.5 * (a + b)) : Vec3d(0.375 * (a + b) + 0.125 * opposite);
+  return edge_point(L, e, a, b, 0.375 * (a + b) + 0.125 * opposite);
 }
 
 // Loop positions: vertices [0, V), edge points [V, V+E).
@@ -178,7 +276,7 @@ void loop_points(const Level& L, const std::vector<Vec3d>& P, std::vector<Vec3d>
   const VertexSums s = vertex_sums(L, P);
   add_opposite_vertices(L, P, ep);
   for (std::size_t e = 0; e < E; ++e) ep[e] = loop_edge_point(L, P, Index(e), ep[e]);
-  for (std::size_t v = 0; v < V; ++v) Q[v] = loop_vertex_point(s, Index(v), P[v]);
+  for (std::size_t v = 0; v < V; ++v) Q[v] = loop_vertex_point(L, s, Index(v), P[v]);
 }
 
 // Child faces in OpenSubdiv's orientation, for vertex and edge indices alike. The quad of
@@ -209,9 +307,14 @@ inline Index half_edge(const Level& L, Index e, Index v, Index base) {
 }
 
 // Child edges of a parent edge (a, b): (mid, a) and (mid, b), as OpenSubdiv orients them,
-// keeping its face count.
+// keeping its face count; tags decay by one level on the halves and at the vertices.
 void split_edges(const Level& L, Level& out, Index mid_base, Index half_base) {
   const std::size_t E = L.num_edges();
+  if (L.creased()) {
+    out.esharp.assign(out.num_edges(), 0.0f);
+    out.vsharp.assign(out.num_vertices, 0.0f);
+    for (std::size_t v = 0; v < L.num_vertices; ++v) out.vsharp[v] = decrement(L.vsharp[v]);
+  }
   for (std::size_t e = 0; e < E; ++e) {
     const Index m = mid_base + Index(e);
     Index* ev = out.everts.data() + 2 * (half_base + 2 * e);
@@ -220,7 +323,9 @@ void split_edges(const Level& L, Level& out, Index mid_base, Index half_base) {
     ev[2] = m;
     ev[3] = L.everts[2 * e + 1];
     out.enfaces[half_base + 2 * e] = out.enfaces[half_base + 2 * e + 1] = L.enfaces[e];
+    if (L.creased()) out.esharp[half_base + 2 * e] = out.esharp[half_base + 2 * e + 1] = decrement(L.esharp[e]);
   }
+  out.drop_spent_tags();
 }
 
 // The next level's topology. Child edges: those inside parent faces first, then the two
@@ -400,6 +505,7 @@ Mesh subdivide(const Mesh& mesh, const SubdivideOptions& options, Progress& prog
   }
   if (level.fverts.empty()) throw InvalidInput("the mesh has no faces to subdivide");
   build_edges(level);
+  apply_tags(mesh, level);
 
   Mesh out;
   auto corner_attribute = [&](auto src, auto& dst) {
@@ -661,7 +767,7 @@ Mesh adaptive_subdivide(const Mesh& input, const AdaptiveOptions& options, Progr
         for (int k = 0; k < 3; ++k) border[L.fverts[3 * f + k]] = 1;
     const VertexSums sums = vertex_sums(L, P);
     for (std::size_t v = 0; v < V; ++v)
-      if (!border[v] && sums.valence[v] > 0) Q[v] = loop_vertex_point(sums, Index(v), P[v]);
+      if (!border[v] && sums.valence[v] > 0) Q[v] = loop_vertex_point(L, sums, Index(v), P[v]);
 
     // New faces, with the two parent corners of each corner for the attributes.
     std::vector<std::array<Index, 2>> corner_pairs;

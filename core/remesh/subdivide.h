@@ -1,10 +1,14 @@
 #pragma once
 // Uniform subdivision surfaces: Loop (triangles) and Catmull–Clark (any polygons).
 //
-// The rules are OpenSubdiv's with VTX_BOUNDARY_EDGE_ONLY and no creases: boundary edges
-// (and edges with more than two faces) are infinitely sharp, so a boundary follows the
-// cubic B-spline curve rules — edge points at the midpoint, vertex points (v₋ + 6v + v₊)/8 —
-// and a vertex with more than two such edges stays put. The output is also ordered as
+// The rules are OpenSubdiv's with VTX_BOUNDARY_EDGE_ONLY and the uniform creasing method:
+// boundary edges (and edges with more than two faces) are infinitely sharp, so a boundary
+// follows the cubic B-spline curve rules — edge points at the midpoint, vertex points
+// (v₋ + 6v + v₊)/8 — and a vertex with more than two sharp edges stays put. Sharpness tags
+// (Mesh::edge_sharpness and vertex_sharpness, from OBJ `t crease` / `t corner`) are
+// semi-sharp: a tag of sharpness s applies the sharp rule for s levels, decaying by one per
+// level, with fractional values blending the sharp and smooth rules and a vertex whose rule
+// changes between levels blended by the mean sharpness of what decays. The output is also ordered as
 // OpenSubdiv's Far::TopologyRefiner orders a uniform refinement: children of vertices
 // first, then of faces (Catmull–Clark), then of edges; child faces in parent face order,
 // one per parent corner (Catmull–Clark) or three corners and the middle (Loop).
@@ -17,7 +21,7 @@
 // Attributes follow linearly, as OpenSubdiv's varying and FVAR_LINEAR_ALL face-varying
 // interpolation: per-vertex texture coordinates and colours are averaged like positions
 // under the bilinear scheme, per-corner ones within each face (seams stay sharp). Normals
-// are dropped; writers recompute them. OBJ crease tags are not honoured yet.
+// are dropped; writers recompute them.
 
 #include <vector>
 
@@ -68,7 +72,7 @@ struct AdaptiveReport {
 //! Loop's edge rule and a vertex whose faces were all split 1→4 takes Loop's vertex rule, so
 //! where the whole neighbourhood is refined the result is Loop subdivision; vertices at the
 //! border of the refined region stay put. Polygons are triangulated first; attributes are
-//! interpolated linearly (per corner where they are per corner).
+//! interpolated linearly (per corner where they are per corner). Sharpness tags are not used.
 Mesh adaptive_subdivide(const Mesh& mesh, const AdaptiveOptions& options, Progress& progress,
                         AdaptiveReport* report = nullptr);
 

@@ -41,7 +41,7 @@ struct Tags {
   std::vector<float> corner_weights;
 };
 
-// Parses `t crease 2/1/0 SHARPNESS V0 V1` and `t corner 1/1/0 SHARPNESS V` lines.
+// Parses OpenSubdiv's `t crease 2/1/0 V0 V1 SHARPNESS` and `t corner 1/1/0 V SHARPNESS`.
 Tags read_tags(const std::string& path) {
   Tags tags;
   if (path.size() < 4 || path.substr(path.size() - 4) != ".obj") return tags;
@@ -52,17 +52,17 @@ Tags read_tags(const std::string& path) {
     std::string t, name, counts;
     ls >> t >> name >> counts;
     if (t != "t") continue;
-    float s = 0;
-    ls >> s;
     if (name == "crease") {
       int a, b;
-      ls >> a >> b;
+      float s;
+      ls >> a >> b >> s;
       tags.crease_pairs.push_back(a);
       tags.crease_pairs.push_back(b);
       tags.crease_weights.push_back(s);
     } else if (name == "corner") {
       int v;
-      ls >> v;
+      float s;
+      ls >> v >> s;
       tags.corners.push_back(v);
       tags.corner_weights.push_back(s);
     }

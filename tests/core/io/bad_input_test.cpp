@@ -57,6 +57,15 @@ TEST(BadInput, OffHeaderClaimingTooMuch) {
   expect_error(std::string(bin, sizeof bin - 1), io::Format::Off, "huge_bin.off", "do not fit");
 }
 
+TEST(BadInput, ObjBadSharpnessTags) {
+  const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  expect_error(tri + "t crease 2/1/0 0 9 1.0\n", io::Format::Obj, "c.obj", "crease tag on edge (0, 9)");
+  expect_error(tri + "t crease 2/1/0 0 1 -1\n", io::Format::Obj, "c.obj", "c.obj:5: sharpness must be");
+  expect_error(tri + "t crease 1/1/0 0 1.0\n", io::Format::Obj, "c.obj", "needs 2/1/0");
+  expect_error(tri + "t corner 1/1/0 0\n", io::Format::Obj, "c.obj", "missing sharpness");
+  expect_error(tri + "t corner 1/1/0 7 2\n", io::Format::Obj, "c.obj", "corner tag on vertex 7");
+}
+
 TEST(BadInput, ObjFaceIndexOutOfRange) {
   expect_error("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", io::Format::Obj, "range.obj", "range.obj:4");
   expect_error("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -4\n", io::Format::Obj, "neg.obj", "out of range");

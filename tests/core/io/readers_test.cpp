@@ -49,6 +49,24 @@ TEST(Readers, ObjNegativeIndicesAndLines) {
   EXPECT_EQ(m.polylines[0].size(), 3u);
 }
 
+TEST(Readers, ObjCreaseAndCornerTagsRoundTrip) {
+  const Mesh m = io::read_mesh_file(data_path("creased_cube.obj"));
+  ASSERT_EQ(m.edge_sharpness.size(), 6u);
+  EXPECT_EQ(m.edge_sharpness[2].a, 3u);
+  EXPECT_EQ(m.edge_sharpness[2].b, 2u);
+  EXPECT_FLOAT_EQ(m.edge_sharpness[2].sharpness, 0.5f);
+  ASSERT_EQ(m.vertex_sharpness.size(), 2u);
+  EXPECT_EQ(m.vertex_sharpness[0].v, 6u);
+  EXPECT_FLOAT_EQ(m.vertex_sharpness[0].sharpness, 1.7f);
+  const Mesh back = io::read_mesh(io::write_mesh(m, io::Format::Obj), io::Format::Obj, "back.obj");
+  ASSERT_EQ(back.edge_sharpness.size(), 6u);
+  EXPECT_FLOAT_EQ(back.edge_sharpness[5].sharpness, 3.3f);
+  EXPECT_EQ(back.vertex_sharpness[1].v, 7u);
+  // Other tags are skipped.
+  const Mesh other = io::read_mesh("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nt interpolateboundary 1/0/0 2\nt hole 1/0/0 0\n", io::Format::Obj, "t.obj");
+  EXPECT_TRUE(other.edge_sharpness.empty());
+}
+
 TEST(Readers, BunnyObjAndPlyGiveIdenticalAnalysis) {
   const Mesh a = io::read_mesh_file(data_path("stanford-bunny.obj"));
   const Mesh b = io::read_mesh_file(data_path("bun_zipper.ply"));

@@ -45,6 +45,9 @@ const Case kCases[] = {
     {"TinyTorus.obj", "loop", 3, false},                   // closed triangles, genus 1
     {"icosahedron_ascii.stl", "loop", 3, false},
     {"hole_capsule.off", "loop", 3, true},                 // triangles with holes
+    // OBJ `t crease` / `t corner` tags: semi-sharp (decaying, fractional) and infinite.
+    {"creased_cube.obj", "catmull_clark", 4, false},
+    {"creased_torus.obj", "loop", 4, false},
 };
 
 class OpenSubdivReference : public ::testing::TestWithParam<Case> {};
@@ -78,6 +81,24 @@ INSTANTIATE_TEST_SUITE_P(Subdivide, OpenSubdivReference, ::testing::ValuesIn(kCa
                              if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
                            return n;
                          });
+
+TEST(Subdivide, TagsChangeTheSurfaceAndDecay) {
+  Mesh tagged = io::read_mesh_file(data_path("creased_cube.obj"));
+  ASSERT_EQ(tagged.edge_sharpness.size(), 6u);
+  ASSERT_EQ(tagged.vertex_sharpness.size(), 2u);
+  Mesh plain = tagged;
+  plain.edge_sharpness.clear();
+  plain.vertex_sharpness.clear();
+  const Mesh a = run(tagged, SubdivisionScheme::CatmullClark, 1), b = run(plain, SubdivisionScheme::CatmullClark, 1);
+  // Vertex 4's edge (4, 5) is infinitely sharp and 5's edges (4, 5), (5, 7) are sharp: a
+  // crease vertex, which the untagged cube smooths differently.
+  EXPECT_GT((a.positions[5] - b.positions[5]).norm(), 1e-3);
+  // Vertex 6 (corner tag 1.7) stays where it is at level 1.
+  EXPECT_EQ(a.positions[6], tagged.positions[6]);
+  // An infinitely sharp edge stays a B-spline curve between its ends at every level.
+  const Mesh deep = run(tagged, SubdivisionScheme::CatmullClark, 3);
+  EXPECT_NE(deep.positions[4], tagged.positions[4]);
+}
 
 TEST(Subdivide, TopologyInvariantsAndFaceCounts) {
   for (const char* name : {"spot_control_mesh.obj", "catmark_torus.obj", "hole_capsule.off", "eight.off"}) {
