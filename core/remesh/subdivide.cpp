@@ -208,13 +208,14 @@ inline Vec3d edge_point(const Level& L, Index e, const Vec3d& a, const Vec3d& b,
 }
 
 // Catmull–Clark positions: vertices [0, V), face points [V, V+F), edge points [V+F, V+F+E).
-void catmark_points(const Level& L, const std::vector<Vec3d>& P, std::vector<Vec3d>& Q) {
+void catmark_points(const Level& L, const std::vector<Vec3d>& P, std::vector<Vec3d>& Q, const Progress& progress) {
   const std::size_t V = L.num_vertices, F = L.num_faces(), E = L.num_edges();
   Q.assign(V + F + E, Vec3d::Zero());
   Vec3d* fp = Q.data() + V;
   Vec3d* ep = fp + F;
   VertexSums s = vertex_sums(L, P);
   for (std::size_t f = 0; f < F; ++f) {
+    if ((f & 0xFFFF) == 0) progress.check();  // cancellation within a fraction of a second
     const Index b = L.begin(f), e = L.end(f);
     Vec3d c = Vec3d::Zero();
     for (Index k = b; k < e; ++k) c += P[L.fverts[k]];
@@ -269,13 +270,14 @@ inline Vec3d loop_edge_point(const Level& L, const std::vector<Vec3d>& P, Index 
 }
 
 // Loop positions: vertices [0, V), edge points [V, V+E).
-void loop_points(const Level& L, const std::vector<Vec3d>& P, std::vector<Vec3d>& Q) {
+void loop_points(const Level& L, const std::vector<Vec3d>& P, std::vector<Vec3d>& Q, const Progress& progress) {
   const std::size_t V = L.num_vertices, E = L.num_edges();
   Q.assign(V + E, Vec3d::Zero());
   Vec3d* ep = Q.data() + V;
   const VertexSums s = vertex_sums(L, P);
   add_opposite_vertices(L, P, ep);
   for (std::size_t e = 0; e < E; ++e) ep[e] = loop_edge_point(L, P, Index(e), ep[e]);
+  progress.check();
   for (std::size_t v = 0; v < V; ++v) Q[v] = loop_vertex_point(L, s, Index(v), P[v]);
 }
 
@@ -330,7 +332,7 @@ void split_edges(const Level& L, Level& out, Index mid_base, Index half_base) {
 
 // The next level's topology. Child edges: those inside parent faces first, then the two
 // halves of every parent edge. `with_edges` false builds the faces only (the last level).
-Level catmark_topology(const Level& L, bool with_edges) {
+Level catmark_topology(const Level& L, bool with_edges, const Progress& progress) {
   const std::size_t V = L.num_vertices, F = L.num_faces(), E = L.num_edges();
   const std::size_t C = L.fverts.size();
   Level out;
@@ -346,6 +348,7 @@ Level catmark_topology(const Level& L, bool with_edges) {
     split_edges(L, out, ep0, half_base);
   }
   for (std::size_t f = 0; f < F; ++f) {
+    if ((f & 0xFFFF) == 0) progress.check();  // cancellation within a fraction of a second
     const Index b = L.begin(f), e = L.end(f);
     for (Index c = b; c < e; ++c) {
       const Index cp = c == b ? e - 1 : c - 1;
@@ -364,7 +367,7 @@ Level catmark_topology(const Level& L, bool with_edges) {
   return out;
 }
 
-Level loop_topology(const Level& L, bool with_edges) {
+Level loop_topology(const Level& L, bool with_edges, const Progress& progress) {
   const std::size_t V = L.num_vertices, F = L.num_faces(), E = L.num_edges();
   Level out;
   out.num_vertices = V + E;
@@ -379,6 +382,7 @@ Level loop_topology(const Level& L, bool with_edges) {
     split_edges(L, out, ep0, half_base);
   }
   for (std::size_t f = 0; f < F; ++f) {
+    if ((f & 0xFFFF) == 0) progress.check();  // cancellation within a fraction of a second
     const Index* c = L.fverts.data() + 3 * f;
     const Index* pe = L.fedges.data() + 3 * f;
     const Index m[3] = {ep0 + pe[0], ep0 + pe[1], ep0 + pe[2]};
@@ -529,15 +533,15 @@ Mesh subdivide(const Mesh& mesh, const SubdivideOptions& options, Progress& prog
     const std::string stage = "subdivide level " + std::to_string(l + 1);
     progress.update(stage, l / levels);
     if (catmark)
-      catmark_points(level, P, Q);
+      catmark_points(level, P, Q, progress);
     else
-      loop_points(level, P, Q);
+      loop_points(level, P, Q, progress);
     progress.update(stage, (l + 0.4) / levels);
     refine_attribute(level, out.texcoords, catmark);
     refine_attribute(level, out.colors, catmark);
     progress.update(stage, (l + 0.6) / levels);
     const bool last = l + 1 == options.levels;
-    level = catmark ? catmark_topology(level, !last) : loop_topology(level, !last);
+    level = catmark ? catmark_topology(level, !last, progress) : loop_topology(level, !last, progress);
     P.swap(Q);
     if (report) report->faces_per_level.push_back(level.num_faces());
   }

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -204,6 +205,22 @@ TEST(Subdivide, DropsFacesWithRepeatedVertices) {
   const Mesh out = run(m, SubdivisionScheme::Loop, 1, &r);
   EXPECT_LT(r.faces_per_level[0], m.num_faces());
   EXPECT_EQ(out.num_faces(), 4 * r.faces_per_level[0]);
+}
+
+TEST(Subdivide, CancelsMidRunAndReportsProgress) {
+  // Cancels from inside the run once the second level starts.
+  struct CancelAtLevel2 : Progress {
+    std::vector<double> seen;
+    void on_update(std::string_view stage, double fraction) override {
+      seen.push_back(fraction);
+      if (stage == "subdivide level 2") cancel();
+    }
+  } p;
+  SubdivideOptions o;
+  o.levels = 4;
+  EXPECT_THROW(subdivide(testing::icosphere(3), o, p), Cancelled);
+  ASSERT_GE(p.seen.size(), 3u);
+  EXPECT_TRUE(std::is_sorted(p.seen.begin(), p.seen.end()));
 }
 
 TEST(Subdivide, Cancels) {
