@@ -51,8 +51,11 @@ add_library(facet_core STATIC
   core/remesh/decimate.cpp
   core/remesh/subdivide.cpp
   core/curves/curves.cpp
+  core/implicit/scene.cpp
+  core/implicit/marching_cubes.cpp
 )
-target_link_libraries(facet_core PUBLIC Eigen3::Eigen)
+find_package(OpenMP REQUIRED)
+target_link_libraries(facet_core PUBLIC Eigen3::Eigen PRIVATE OpenMP::OpenMP_CXX)
 
 # io: file formats, glTF and Draco at the edge of core.
 add_library(facet_io STATIC

@@ -21,6 +21,7 @@ facet_test(io_tests core/io/readers_test.cpp core/io/writers_test.cpp core/io/ba
 facet_test(analysis_tests core/analysis/analyze_test.cpp)
 facet_test(remesh_tests core/remesh/decimate_test.cpp core/remesh/subdivide_test.cpp)
 facet_test(curves_tests core/curves/curves_test.cpp)
+facet_test(implicit_tests core/implicit/implicit_test.cpp)
 if(NOT FACET_SANITIZE)
   facet_test(cli_tests server/cli_test.cpp server/schema_test.cpp)
   add_dependencies(cli_tests facet)

@@ -1,0 +1,393 @@
+#include "core/implicit/marching_cubes.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "core/mesh/errors.h"
+
+namespace facet::implicit {
+
+namespace {
+
+constexpr int kEdgeCorners[12][2] = {{0, 1}, {2, 3}, {4, 5}, {6, 7}, {0, 2}, {1, 3},
+                                     {4, 6}, {5, 7}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+
+Vec3d corner_position(int c) { return Vec3d(c & 1, (c >> 1) & 1, (c >> 2) & 1); }
+
+int edge_between(int a, int b) {
+  for (int e = 0; e < 12; ++e)
+    if ((kEdgeCorners[e][0] == a && kEdgeCorners[e][1] == b) || (kEdgeCorners[e][0] == b && kEdgeCorners[e][1] == a)) return e;
+  return -1;
+}
+
+// The six faces: four corners counter-clockwise seen from outside, and the outward normal.
+struct Face {
+  std::array<int, 4> corners;
+  Vec3d normal;
+};
+
+std::vector<Face> cube_faces() {
+  std::vector<Face> faces;
+  for (int axis = 0; axis < 3; ++axis)
+    for (int side = 0; side < 2; ++side) {
+      Face f;
+      f.normal = Vec3d::Zero();
+      f.normal[axis] = side ? 1 : -1;
+      std::vector<int> cs;
+      for (int c = 0; c < 8; ++c)
+        if (((c >> axis) & 1) == side) cs.push_back(c);
+      // Order around the face centre, counter-clockwise about the outward normal.
+      Vec3d centre = Vec3d::Zero();
+      for (int c : cs) centre += corner_position(c) / 4.0;
+      const Vec3d u = (corner_position(cs[0]) - centre).normalized(), v = f.normal.cross(u);
+      std::sort(cs.begin(), cs.end(), [&](int a, int b) {
+        const Vec3d pa = corner_position(a) - centre, pb = corner_position(b) - centre;
+        return std::atan2(pa.dot(v), pa.dot(u)) < std::atan2(pb.dot(v), pb.dot(u));
+      });
+      std::copy(cs.begin(), cs.end(), f.corners.begin());
+      faces.push_back(f);
+    }
+  return faces;
+}
+
+// Whether cube edges a and b lie on a common face (their corners agree on some axis).
+bool share_face(int a, int b) {
+  const Vec3d pa = 0.5 * (corner_position(kEdgeCorners[a][0]) + corner_position(kEdgeCorners[a][1]));
+  const Vec3d pb = 0.5 * (corner_position(kEdgeCorners[b][0]) + corner_position(kEdgeCorners[b][1]));
+  for (int axis = 0; axis < 3; ++axis)
+    if (pa[axis] != 0.5 && pa[axis] == pb[axis]) return true;
+  return false;
+}
+
+Vec3d edge_midpoint(int e) { return 0.5 * (corner_position(kEdgeCorners[e][0]) + corner_position(kEdgeCorners[e][1])); }
+
+// Builds the triangles of one configuration as described in the header.
+std::vector<std::array<std::uint8_t, 3>> build_case(int config, const std::vector<Face>& faces) {
+  auto inside = [&](int c) { return (config >> c) & 1; };
+  int next[12];
+  std::fill(next, next + 12, -1);
+  for (const Face& f : faces) {
+    // Crossed edges of the face, in order around it; the corner before each.
+    std::vector<int> crossed, before;
+    for (int i = 0; i < 4; ++i) {
+      const int a = f.corners[i], b = f.corners[(i + 1) % 4];
+      if (inside(a) != inside(b)) {
+        crossed.push_back(edge_between(a, b));
+        before.push_back(i);
+      }
+    }
+    if (crossed.empty()) continue;
+    // Segments (p, q) with a reference corner: one that must lie on the inside's side.
+    struct Segment {
+      int p, q, corner;
+      bool corner_inside;
+    };
+    std::vector<Segment> segments;
+    if (crossed.size() == 2) {
+      int c_in = -1;
+      for (int c : f.corners)
+        if (inside(c)) c_in = c;
+      segments.push_back({crossed[0], crossed[1], c_in, true});
+    } else {
+      // Ambiguous: cut off each outside corner, joining its two edges (inside stays joined).
+      for (int i = 0; i < 4; ++i) {
+        const int c = f.corners[i];
+        if (inside(c)) continue;
+        segments.push_back({edge_between(f.corners[(i + 3) % 4], c), edge_between(c, f.corners[(i + 1) % 4]), c, false});
+      }
+    }
+    for (auto [p, q, corner, corner_inside] : segments) {
+      // Orient with the inside on the left, seen from outside: left = n × (q − p).
+      const Vec3d mp = edge_midpoint(p), mq = edge_midpoint(q), m = 0.5 * (mp + mq);
+      const Vec3d left = f.normal.cross(mq - mp);
+      const bool on_left = (corner_position(corner) - m).dot(left) > 0;
+      const bool keep = on_left == corner_inside;
+      if (!keep) std::swap(p, q);
+      if (next[p] != -1) throw std::logic_error("marching cubes table: a crossing starts two segments");
+      next[p] = q;
+    }
+  }
+  // Chain into loops and fan each, facing outside (the fan runs against the loop).
+  std::vector<std::array<std::uint8_t, 3>> tris;
+  bool used[12] = {};
+  for (int start = 0; start < 12; ++start) {
+    if (next[start] < 0 || used[start]) continue;
+    std::vector<int> loop;
+    for (int e = start; !used[e]; e = next[e]) {
+      if (next[e] < 0) throw std::logic_error("marching cubes table: an open loop");
+      used[e] = true;
+      loop.push_back(e);
+    }
+    // Fan from an apex whose diagonals all cross the cube's inside: a diagonal between two
+    // points of one face would lie in that face, where the neighbouring cube's triangles are.
+    const std::size_t n = loop.size();
+    std::size_t apex = n;
+    for (std::size_t a = 0; a < n && apex == n; ++a) {
+      bool ok = true;
+      for (std::size_t i = 2; i + 1 < n && ok; ++i) ok = !share_face(loop[a], loop[(a + i) % n]);
+      if (ok) apex = a;
+    }
+    if (apex == n) throw std::logic_error("marching cubes table: no fan apex for case " + std::to_string(config));
+    for (std::size_t i = 1; i + 1 < n; ++i)
+      tris.push_back({std::uint8_t(loop[apex]), std::uint8_t(loop[(apex + i + 1) % n]), std::uint8_t(loop[(apex + i) % n])});
+  }
+  return tris;
+}
+
+const std::vector<std::vector<std::array<std::uint8_t, 3>>>& table() {
+  static const auto t = [] {
+    const auto faces = cube_faces();
+    std::vector<std::vector<std::array<std::uint8_t, 3>>> out(256);
+    for (int c = 0; c < 256; ++c) out[c] = build_case(c, faces);
+    return out;
+  }();
+  return t;
+}
+
+// Flattened table for the inner loop: up to 12 triangles (36 edge ids) per case.
+struct FlatTable {
+  std::uint8_t count[256];
+  std::uint8_t edges[256][36];
+  FlatTable() {
+    for (int c = 0; c < 256; ++c) {
+      const auto& t = table()[c];
+      if (t.size() > 12) throw std::logic_error("marching cubes table: too many triangles");
+      count[c] = std::uint8_t(t.size());
+      for (std::size_t i = 0; i < t.size(); ++i)
+        for (int k = 0; k < 3; ++k) edges[c][3 * i + k] = t[i][k];
+    }
+  }
+};
+
+const FlatTable& flat_table() {
+  static const FlatTable t;
+  return t;
+}
+
+// Extraction of one cell layer at a time, between two layers of samples, sharing a vertex
+// per crossed grid edge through per-layer edge index arrays.
+class LayerExtractor {
+ public:
+  LayerExtractor(const Grid& g, double iso, Mesh& out) : g_(g), iso_(float(iso)), out_(out) {
+    nx_ = g.samples[0];
+    ny_ = g.samples[1];
+    xlo_.assign(std::size_t(nx_ - 1) * ny_, kInvalidIndex);
+    xhi_ = xlo_;
+    ylo_.assign(std::size_t(nx_) * (ny_ - 1), kInvalidIndex);
+    yhi_ = ylo_;
+    z_.assign(std::size_t(nx_) * ny_, kInvalidIndex);
+  }
+
+  // Cells between sample layers k (lo) and k + 1 (hi).
+  void layer(const float* lo, const float* hi, int k) {
+    std::fill(z_.begin(), z_.end(), kInvalidIndex);
+    const FlatTable& t = flat_table();
+    const int nx = nx_;
+    for (int j = 0; j + 1 < ny_; ++j) {
+      const float* l0 = lo + std::size_t(j) * nx;
+      const float* l1 = l0 + nx;
+      const float* h0 = hi + std::size_t(j) * nx;
+      const float* h1 = h0 + nx;
+      for (int i = 0; i + 1 < nx; ++i) {
+        const int config = (l0[i] < iso_) | (l0[i + 1] < iso_) << 1 | (l1[i] < iso_) << 2 | (l1[i + 1] < iso_) << 3 |
+                           (h0[i] < iso_) << 4 | (h0[i + 1] < iso_) << 5 | (h1[i] < iso_) << 6 | (h1[i + 1] < iso_) << 7;
+        if (config == 0 || config == 255) continue;
+        const float v[8] = {l0[i], l0[i + 1], l1[i], l1[i + 1], h0[i], h0[i + 1], h1[i], h1[i + 1]};
+        Index vid[12];
+        std::uint16_t have = 0;
+        const std::uint8_t* e = t.edges[config];
+        for (int n = 0; n < 3 * t.count[config]; ++n) {
+          const int edge = e[n];
+          if (!(have >> edge & 1)) {
+            vid[edge] = vertex(edge, i, j, k, v);
+            have |= std::uint16_t(1u << edge);
+          }
+          out_.corners.push_back(vid[edge]);
+        }
+      }
+    }
+    xlo_.swap(xhi_);
+    ylo_.swap(yhi_);
+    std::fill(xhi_.begin(), xhi_.end(), kInvalidIndex);
+    std::fill(yhi_.begin(), yhi_.end(), kInvalidIndex);
+  }
+
+ private:
+  Index vertex(int edge, int i, int j, int k, const float* v) {
+    Index* slot;
+    switch (edge) {
+      case 0: slot = &xlo_[std::size_t(j) * (nx_ - 1) + i]; break;
+      case 1: slot = &xlo_[std::size_t(j + 1) * (nx_ - 1) + i]; break;
+      case 2: slot = &xhi_[std::size_t(j) * (nx_ - 1) + i]; break;
+      case 3: slot = &xhi_[std::size_t(j + 1) * (nx_ - 1) + i]; break;
+      case 4: slot = &ylo_[std::size_t(j) * nx_ + i]; break;
+      case 5: slot = &ylo_[std::size_t(j) * nx_ + i + 1]; break;
+      case 6: slot = &yhi_[std::size_t(j) * nx_ + i]; break;
+      case 7: slot = &yhi_[std::size_t(j) * nx_ + i + 1]; break;
+      case 8: slot = &z_[std::size_t(j) * nx_ + i]; break;
+      case 9: slot = &z_[std::size_t(j) * nx_ + i + 1]; break;
+      case 10: slot = &z_[std::size_t(j + 1) * nx_ + i]; break;
+      default: slot = &z_[std::size_t(j + 1) * nx_ + i + 1]; break;
+    }
+    if (*slot != kInvalidIndex) return *slot;
+    const int a = kEdgeCorners[edge][0], b = kEdgeCorners[edge][1];
+    // Linear interpolation, kept off the corners so no two vertices coincide.
+    const float t = std::clamp((iso_ - v[a]) / (v[b] - v[a]), 1e-4f, 1.0f - 1e-4f);
+    const Vec3d pa = g_.point(i + (a & 1), j + (a >> 1 & 1), k + (a >> 2 & 1));
+    const Vec3d pb = g_.point(i + (b & 1), j + (b >> 1 & 1), k + (b >> 2 & 1));
+    *slot = Index(out_.positions.size());
+    out_.positions.push_back((pa + double(t) * (pb - pa)).cast<float>());
+    return *slot;
+  }
+
+  const Grid& g_;
+  float iso_;
+  Mesh& out_;
+  int nx_, ny_;
+  std::vector<Index> xlo_, xhi_, ylo_, yhi_, z_;
+};
+
+void finish_faces(Mesh& m) {
+  const std::size_t F = m.corners.size() / 3;
+  m.face_offsets.resize(F + 1);
+  for (std::size_t f = 0; f <= F; ++f) m.face_offsets[f] = Index(3 * f);
+}
+
+void check_grid(const Grid& g) {
+  for (int n : g.samples)
+    if (n < 2) throw InvalidInput("the grid needs at least 2 samples along each axis");
+  if (!(g.spacing > 0) || !g.origin.allFinite()) throw InvalidInput("the grid needs a positive spacing");
+}
+
+}  // namespace
+
+Grid make_grid(const BoundingBox& bounds, int resolution) {
+  if (bounds.empty() || !bounds.min.allFinite() || !bounds.max.allFinite())
+    throw InvalidInput("bounds: need finite min and max");
+  if (resolution < 1) throw InvalidInput("resolution must be at least 1");
+  const Vec3d size = bounds.max - bounds.min;
+  if (!(size.maxCoeff() > 0)) throw InvalidInput("bounds: the box is empty");
+  Grid g;
+  g.spacing = size.maxCoeff() / resolution;
+  for (int a = 0; a < 3; ++a) g.samples[a] = std::max(2, int(std::ceil(size[a] / g.spacing - 1e-9)) + 1);
+  // Centred on the box.
+  const Vec3d span(g.spacing * (g.samples[0] - 1), g.spacing * (g.samples[1] - 1), g.spacing * (g.samples[2] - 1));
+  g.origin = 0.5 * (bounds.min + bounds.max) - 0.5 * span;
+  return g;
+}
+
+const std::vector<std::array<std::uint8_t, 3>>& case_triangles(int configuration) { return table().at(configuration); }
+
+std::array<int, 2> edge_corners(int e) { return {kEdgeCorners[e][0], kEdgeCorners[e][1]}; }
+
+Mesh marching_cubes(const float* values, const Grid& grid, double iso, Progress& progress) {
+  check_grid(grid);
+  Mesh out;
+  LayerExtractor ex(grid, iso, out);
+  const std::size_t layer = std::size_t(grid.samples[0]) * grid.samples[1];
+  for (int k = 0; k + 1 < grid.samples[2]; ++k) {
+    if ((k & 7) == 0) progress.update("marching cubes", double(k) / (grid.samples[2] - 1));
+    ex.layer(values + k * layer, values + (k + 1) * layer, k);
+  }
+  finish_faces(out);
+  return out;
+}
+
+Mesh marching_cubes(const Node& field, const Grid& grid, double iso, double gradient_step, Progress& progress,
+                    ExtractStats* stats, bool normals) {
+  check_grid(grid);
+  constexpr int B = 8;  // cells per block side
+  const int nx = grid.samples[0], ny = grid.samples[1], nz = grid.samples[2];
+  const int bx = (nx - 2) / B + 1, by = (ny - 2) / B + 1, bz = (nz - 2) / B + 1;
+  // Block states: 0 active (sampled), ±1 skipped with the sign of the field there.
+  std::vector<std::int8_t> block(std::size_t(bx) * by * bz, 0);
+  ExtractStats st;
+  st.samples = grid.num_samples();
+  st.blocks = block.size();
+  std::uint64_t skipped = 0;
+  if (field.is_distance_bound()) {
+    progress.update("skip empty space", 0.0);
+#pragma omp parallel for schedule(dynamic, 4) reduction(+ : skipped)
+    for (int kb = 0; kb < bz; ++kb)
+      for (int jb = 0; jb < by; ++jb)
+        for (int ib = 0; ib < bx; ++ib) {
+          const int i0 = ib * B, j0 = jb * B, k0 = kb * B;
+          const int i1 = std::min(i0 + B, nx - 1), j1 = std::min(j0 + B, ny - 1), k1 = std::min(k0 + B, nz - 1);
+          const Vec3d lo = grid.point(i0, j0, k0), hi = grid.point(i1, j1, k1);
+          const double d = field.value(0.5 * (lo + hi)) - iso;
+          const double reach = 0.5 * (hi - lo).norm() * (1 + 1e-6) + 1e-12 * (1 + grid.spacing);
+          if (std::abs(d) > reach) {
+            block[(std::size_t(kb) * by + jb) * bx + ib] = d > 0 ? 1 : -1;
+            ++skipped;
+          }
+        }
+  }
+  st.blocks_skipped = skipped;
+  // The blocks holding sample index s along an axis of `nb` blocks: s / B, and s / B − 1 on
+  // a block boundary.
+  auto blocks_of = [](int s, int nb, int out[2]) {
+    int n = 0;
+    if (s / B < nb) out[n++] = s / B;
+    if (s % B == 0 && s / B - 1 >= 0 && s / B - 1 < nb) out[n++] = s / B - 1;
+    return n;
+  };
+  const std::size_t layer_size = std::size_t(nx) * ny;
+  std::vector<float> lo(layer_size), hi(layer_size);
+  std::uint64_t evaluated = 0;
+  auto sample_layer = [&](int k, std::vector<float>& dst) {
+    int kbs[2];
+    const int nkb = blocks_of(k, bz, kbs);
+    std::uint64_t count = 0;
+#pragma omp parallel for schedule(dynamic, 8) reduction(+ : count)
+    for (int j = 0; j < ny; ++j) {
+      int jbs[2], ibs[2];
+      const int njb = blocks_of(j, by, jbs);
+      for (int i = 0; i < nx; ++i) {
+        const int nib = blocks_of(i, bx, ibs);
+        int sign = 0;
+        bool needed = false;
+        for (int a = 0; a < nkb && !needed; ++a)
+          for (int b = 0; b < njb && !needed; ++b)
+            for (int c = 0; c < nib && !needed; ++c) {
+              const int s = block[(std::size_t(kbs[a]) * by + jbs[b]) * bx + ibs[c]];
+              if (s == 0) needed = true;
+              else sign = s;
+            }
+        float& out = dst[std::size_t(j) * nx + i];
+        if (needed) {
+          out = float(field.value(grid.point(i, j, k)));
+          ++count;
+        } else {
+          out = float(iso) + (sign > 0 ? 1e30f : -1e30f);  // no crossing can reach it
+        }
+      }
+    }
+    evaluated += count;
+  };
+
+  Mesh out;
+  LayerExtractor ex(grid, iso, out);
+  sample_layer(0, lo);
+  for (int k = 0; k + 1 < nz; ++k) {
+    progress.update("marching cubes", double(k) / (nz - 1));
+    sample_layer(k + 1, hi);
+    ex.layer(lo.data(), hi.data(), k);
+    lo.swap(hi);
+  }
+  finish_faces(out);
+  st.samples_evaluated = evaluated;
+  if (normals) {
+    progress.update("normals", 1.0);
+    out.normals.values.resize(out.positions.size());
+#pragma omp parallel for schedule(static)
+    for (std::size_t v = 0; v < out.positions.size(); ++v) {
+      const Vec3d g = gradient(field, out.positions[v].cast<double>(), gradient_step);
+      out.normals.values[v] = g.norm() > 0 ? Vec3f(g.normalized().cast<float>()) : Vec3f(0, 0, 1);
+    }
+  }
+  if (stats) *stats = st;
+  return out;
+}
+
+}  // namespace facet::implicit
