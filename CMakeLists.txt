@@ -87,8 +87,10 @@ add_library(facet_jobs STATIC
   server/jobs/decimate_job.cpp
   server/jobs/subdivide_job.cpp
   server/jobs/curve_job.cpp
+  server/jobs/scene_json.cpp
+  server/jobs/implicit_job.cpp
 )
-target_link_libraries(facet_jobs PUBLIC facet_core facet_io nlohmann_json::nlohmann_json)
+target_link_libraries(facet_jobs PUBLIC facet_core facet_io nlohmann_json::nlohmann_json PRIVATE OpenMP::OpenMP_CXX)
 target_compile_definitions(facet_jobs PUBLIC FACET_VERSION="${PROJECT_VERSION}")
 
 # server: the store (SQLite + blobs), the job queue and workers, the HTTP API.

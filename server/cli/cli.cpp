@@ -43,6 +43,8 @@ const char* kUsage =
     "                [--viewport WxH] [--max-pixel-area A]\n"
     "                                             Loop / Catmull–Clark (OpenSubdiv rules) or view-adaptive\n"
     "  facet curve   SPEC.json OUT                Bézier, Hermite or B-spline (SPEC: the curve job's params)\n"
+    "  facet implicit SCENE.json OUT [--resolution N]\n"
+    "                                             mesh an implicit scene (CSG, blends) by marching cubes\n"
     "  facet job-types [--json]                   list job types and their parameter schemas\n"
     "  facet version\n"
     "\n"
@@ -131,6 +133,10 @@ Args parse_args(int argc, char** argv, int first) {
       for (char& c : v)
         if (c == '-') c = '_';
       a.params["scheme"] = v;
+    } else if (s == "--resolution") {
+      const double d = number(s, value());
+      if (d != std::floor(d)) throw UsageError(s + " needs a whole number");
+      a.params["resolution"] = static_cast<long long>(d);
     } else if (s == "--levels") {
       const double d = number(s, value());
       if (d != std::floor(d)) throw UsageError(s + " needs a whole number");
@@ -312,6 +318,21 @@ int cmd_curve(Args a) {
   return execute(read_spec(a.positional[0], "curve"), a.positional[0], std::filesystem::path(a.positional[0]).parent_path(), a, false);
 }
 
+// `facet implicit SCENE.json OUT`: the file holds the scene tree alone, the job's params
+// ({"scene": ..., ...}) or the whole job document.
+int cmd_implicit(Args a) {
+  if (a.positional.size() != 2) throw UsageError("implicit needs SCENE.json and OUT");
+  json doc = read_json(a.positional[0]);
+  if (!(doc.is_object() && doc.contains("type"))) {
+    json params = doc.is_object() && doc.contains("scene") && !doc.contains("op") ? doc : json{{"scene", doc}};
+    doc = {{"type", "implicit"}, {"params", params}};
+  }
+  if (a.params.contains("levels")) throw UsageError("implicit takes --resolution, not --levels");
+  if (a.params.contains("resolution")) doc["params"]["resolution"] = a.params["resolution"];
+  a.out = a.positional[1];
+  return execute(doc, a.positional[0], std::filesystem::path(a.positional[0]).parent_path(), a, false);
+}
+
 int cmd_job_types(const Args& a) {
   const auto& types = jobs::JobRegistry::builtin().types();
   if (a.json) {
@@ -355,6 +376,7 @@ int main(int argc, char** argv) {
     if (cmd == "decimate") return cmd_decimate(a);
     if (cmd == "subdivide") return cmd_subdivide(a);
     if (cmd == "curve") return cmd_curve(a);
+    if (cmd == "implicit") return cmd_implicit(a);
     if (cmd == "job-types") return cmd_job_types(a);
     throw UsageError("unknown command '" + cmd + "' (try facet --help)");
   } catch (const Cancelled&) {

@@ -18,6 +18,7 @@ const JobRegistry& JobRegistry::builtin() {
     register_decimate_job(r);
     register_subdivide_job(r);
     register_curve_job(r);
+    register_implicit_job(r);
     return r;
   }();
   return registry;

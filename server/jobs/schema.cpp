@@ -156,8 +156,11 @@ json apply_defaults(const json& schema, const json& params) {
   json out = params.is_object() ? params : json::object();
   for (auto it = schema["properties"].begin(); it != schema["properties"].end(); ++it)
     if (!out.contains(it.key()) && it.value().contains("default")) out[it.key()] = it.value()["default"];
-    else if (it.value().value("type", "") == "object" && it.value().contains("properties"))
-      out[it.key()] = apply_defaults(it.value(), out.value(it.key(), json::object()));  // nested objects
+    else if (it.value().value("type", "") == "object" && it.value().contains("properties")) {
+      // Nested objects get their defaults too; an absent one only if it has any.
+      json nested = apply_defaults(it.value(), out.value(it.key(), json::object()));
+      if (out.contains(it.key()) || !nested.empty()) out[it.key()] = std::move(nested);
+    }
   return out;
 }
 

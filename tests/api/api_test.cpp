@@ -265,6 +265,22 @@ TEST(Api, SubdivideAndCurveJobs) {
   EXPECT_EQ(line.polylines[0].size(), 64u);
 }
 
+TEST(Api, ImplicitJob) {
+  TestServer s("implicit");
+  const json scene = {{"op", "union"}, {"children", {{{"op", "sphere"}, {"radius", 1}}, {{"op", "box"}, {"min", {0.5, -0.5, -0.5}}, {"max", {2, 0.5, 0.5}}}}}};
+  json done = submit(*s.client, {{"type", "implicit"}, {"params", {{"scene", scene}, {"resolution", 64}}}}, "?wait=60");
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  EXPECT_EQ(done["result"]["report"]["watertight"], true);
+  const Mesh out = io::read_mesh(s.client->Get(("/v1/jobs/" + done["id"].get<std::string>() + "/result").c_str())->body, io::Format::Glb, "i.glb");
+  EXPECT_EQ(out.num_faces(), done["result"]["report"]["triangles"].get<std::size_t>());
+  // Errors point at the bad node, before the job is queued.
+  auto bad = s.client->Post("/v1/jobs", json{{"type", "implicit"}, {"params", {{"scene", {{"op", "blend"}, {"p", -1}, {"children", {scene}}}}}}}.dump(), "application/json");
+  expect_problem(bad, 400, "/params/scene");
+  expect_problem(s.client->Post("/v1/jobs", json{{"type", "implicit"}, {"params", {{"scene", scene}, {"resolution", 4000}}}}.dump(), "application/json"),
+                 422, "grid of");
+  expect_problem(s.client->Post("/v1/jobs", json{{"type", "implicit"}, {"params", json::object()}}.dump(), "application/json"), 400, "/params/scene");
+}
+
 TEST(Api, CancelQueuedAndRunningJobs) {
   http::ServerOptions o;
   o.workers = 1;

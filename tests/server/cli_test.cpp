@@ -215,6 +215,39 @@ TEST(Cli, CurvesAsPolylinesAndTubes) {
   EXPECT_FALSE(std::filesystem::exists(output_path("c.glb")));
 }
 
+TEST(Cli, ImplicitScenesIntoWatertightGlb) {
+  const std::string scene = write_temp("scene.json", R"({"op": "difference", "children": [
+      {"op": "blend", "mode": "union", "p": 6, "children": [
+        {"op": "sphere", "center": [-0.6, 0, 0], "radius": 1}, {"op": "sphere", "center": [0.8, 0, 0], "radius": 0.8}]},
+      {"op": "transform", "rotate_deg": [90, 0, 0], "child": {"op": "cylinder", "radius": 0.3}}]})");
+  CliRun r = run("implicit " + scene + " " + output_path("implicit_scene.glb") + " --resolution 96 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  json rep = json::parse(r.out)["result"]["report"];
+  EXPECT_EQ(rep["watertight"], true);
+  EXPECT_EQ(rep["genus"], 1);  // the cylinder drills one hole
+  EXPECT_GT(rep["blocks_skipped"].get<int>(), 0);
+  EXPECT_EQ(rep["grid"]["samples"][0], 97);
+  // Params with color_by, and the whole job through `run`.
+  const std::string job = write_temp("torus_job.json", R"({"type": "implicit", "params": {"resolution": 48, "color_by": "curvature",
+      "scene": {"op": "torus", "major": 1, "minor": 0.8}}})");
+  r = run("run " + job + " -o " + output_path("implicit_torus_curvature.glb") + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  rep = json::parse(r.out)["result"]["report"];
+  EXPECT_EQ(rep["genus"], 1);
+  EXPECT_GT(rep["curvature"]["max"].get<double>(), 0);  // the outer rim is convex,
+  EXPECT_LT(rep["curvature"]["min"].get<double>(), 0);  // and a fat torus is concave on average at the hole
+  EXPECT_NE(json::parse(r.out)["result"]["stats"]["attributes"].dump().find("color"), std::string::npos);
+  expect_bad(run("implicit " + write_temp("bad_scene.json", R"({"op": "union", "children": [{"op": "sphere", "radius": 1}, {"op": "cube"}]})") + " " + output_path("i.glb")),
+             "/params/scene/children/1/op: unknown op 'cube'");
+  expect_bad(run("implicit " + write_temp("bad_radius.json", R"({"op": "sphere", "radius": "big"})") + " " + output_path("i.glb")),
+             "/params/scene/radius: must be a finite number");
+  expect_bad(run("implicit " + write_temp("unbounded.json", R"({"op": "plane", "normal": [0, 0, 1]})") + " " + output_path("i.glb")),
+             "/params/bounds: the scene is unbounded");
+  expect_bad(run("implicit " + write_temp("big.json", R"({"op": "sphere", "radius": 1})") + " " + output_path("i.glb") + " --resolution 8000"),
+             "over the limit");
+  EXPECT_FALSE(std::filesystem::exists(output_path("i.glb")));
+}
+
 TEST(Cli, UsageAndJobErrors) {
   expect_bad(run("frobnicate"), "unknown command");
   expect_bad(run("info"), "info needs");

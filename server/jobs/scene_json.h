@@ -1,0 +1,23 @@
+#pragma once
+// The scene tree of ../shared/SPEC.md §4 in JSON, shared by the implicit, level-set and fluid
+// jobs: nodes {"op": ...} with points and vectors as [x, y, z].
+
+#include <string>
+
+#include "core/implicit/scene.h"
+#include "server/jobs/schema.h"
+
+namespace facet::jobs {
+
+//! Builds the scene; ParamErrors with the pointer (under `pointer`) of the first bad node:
+//! unknown ops or fields, missing fields, wrong shapes, non-finite numbers, degenerate values.
+implicit::NodePtr parse_scene(const json& node, const std::string& pointer);
+
+//! The scene's box padded by 5% of its largest side on every side; ParamErrors at
+//! `pointer` when the scene is unbounded.
+BoundingBox scene_bounds(const implicit::Node& scene, const std::string& pointer);
+
+//! A {min, max} box parameter.
+BoundingBox bounds_of(const json& bounds);
+
+}  // namespace facet::jobs
