@@ -22,3 +22,12 @@ add_executable(subdivide_bench subdivide_bench.cpp)
 target_include_directories(subdivide_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(subdivide_bench PRIVATE _USE_MATH_DEFINES)
 target_link_libraries(subdivide_bench PRIVATE facet_io ${OSD_CPU} ${OPENMESH_TOOLS} ${OPENMESH_CORE} CGAL::CGAL)
+
+# Marching cubes against OpenVDB here (VTK and scikit-image from bench/implicit_peers.py).
+find_library(OPENVDB_LIB openvdb REQUIRED)
+find_library(TBB_LIB tbb REQUIRED)
+find_library(IMATH_LIB Imath-3_1 REQUIRED)
+find_package(OpenMP REQUIRED)
+add_executable(implicit_bench implicit_bench.cpp)
+target_include_directories(implicit_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(implicit_bench PRIVATE facet_core nlohmann_json::nlohmann_json ${OPENVDB_LIB} ${TBB_LIB} ${IMATH_LIB} OpenMP::OpenMP_CXX)

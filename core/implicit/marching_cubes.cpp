@@ -166,7 +166,11 @@ const FlatTable& flat_table() {
 }
 
 // Extraction of one cell layer at a time, between two layers of samples, sharing a vertex
-// per crossed grid edge through per-layer edge index arrays.
+// per crossed grid edge through per-layer edge index arrays. As in Flying Edges, each row
+// of samples is first reduced to its signs and the span of its sign changes, so a row of
+// cells is visited only between the first and the last place anything can cross, and
+// empty rows cost nothing. Edge slots are never cleared: vertex ids grow, so a slot is
+// current when its id is at least the first id of the layer that fills it.
 class LayerExtractor {
  public:
   LayerExtractor(const Grid& g, double iso, Mesh& out) : g_(g), iso_(float(iso)), out_(out) {
@@ -177,21 +181,52 @@ class LayerExtractor {
     ylo_.assign(std::size_t(nx_) * (ny_ - 1), kInvalidIndex);
     yhi_ = ylo_;
     z_.assign(std::size_t(nx_) * ny_, kInvalidIndex);
+    slo_.resize(std::size_t(nx_) * ny_);
+    shi_.resize(slo_.size());
+    rlo_.resize(ny_);
+    rhi_.resize(ny_);
+    // Surfaces scale with the grid's faces: reserve for a sphere-like one, so the output
+    // arrays are not copied again and again as they grow.
+    const double nz = g.samples[2];
+    const double faces = 2.0 * (double(nx_) * ny_ + double(ny_) * nz + double(nx_) * nz);
+    out_.positions.reserve(out_.positions.size() + std::size_t(faces));
+    out_.corners.reserve(out_.corners.size() + std::size_t(6 * faces));
   }
 
-  // Cells between sample layers k (lo) and k + 1 (hi).
+  // Cells between sample layers k (lo) and k + 1 (hi); layers come in order from k = 0.
   void layer(const float* lo, const float* hi, int k) {
-    std::fill(z_.begin(), z_.end(), kInvalidIndex);
+    if (k == 0) signs(lo, slo_, rlo_);
+    signs(hi, shi_, rhi_);
+    lo_start_ = hi_start_;
+    hi_start_ = Index(out_.positions.size());
     const FlatTable& t = flat_table();
     const int nx = nx_;
     for (int j = 0; j + 1 < ny_; ++j) {
+      const Row* r[4] = {&rlo_[j], &rlo_[j + 1], &rhi_[j], &rhi_[j + 1]};
+      const bool same_start = r[0]->s0 == r[1]->s0 && r[0]->s0 == r[2]->s0 && r[0]->s0 == r[3]->s0;
+      const bool same_end = r[0]->s1 == r[1]->s1 && r[0]->s1 == r[2]->s1 && r[0]->s1 == r[3]->s1;
+      int first = nx, last = -1;
+      for (const Row* q : r) {
+        first = std::min(first, q->first);
+        last = std::max(last, q->last);
+      }
+      if (last < 0 && same_start) continue;  // four uniform rows of one sign: nothing here
+      const int i0 = same_start ? first : 0;
+      const int i1 = same_end ? last + 1 : nx - 1;
+      const std::uint8_t* a0 = slo_.data() + std::size_t(j) * nx;
+      const std::uint8_t* a1 = a0 + nx;
+      const std::uint8_t* b0 = shi_.data() + std::size_t(j) * nx;
+      const std::uint8_t* b1 = b0 + nx;
       const float* l0 = lo + std::size_t(j) * nx;
       const float* l1 = l0 + nx;
       const float* h0 = hi + std::size_t(j) * nx;
       const float* h1 = h0 + nx;
-      for (int i = 0; i + 1 < nx; ++i) {
-        const int config = (l0[i] < iso_) | (l0[i + 1] < iso_) << 1 | (l1[i] < iso_) << 2 | (l1[i + 1] < iso_) << 3 |
-                           (h0[i] < iso_) << 4 | (h0[i + 1] < iso_) << 5 | (h1[i] < iso_) << 6 | (h1[i + 1] < iso_) << 7;
+      // The corner bits of sample column i (x = 0 corners of a cell) and of i + 1 (x = 1).
+      int left = a0[i0] | a1[i0] << 2 | b0[i0] << 4 | b1[i0] << 6;
+      for (int i = i0; i < i1; ++i) {
+        const int right = a0[i + 1] | a1[i + 1] << 2 | b0[i + 1] << 4 | b1[i + 1] << 6;
+        const int config = left | right << 1;
+        left = right;
         if (config == 0 || config == 255) continue;
         const float v[8] = {l0[i], l0[i + 1], l1[i], l1[i + 1], h0[i], h0[i + 1], h1[i], h1[i + 1]};
         Index vid[12];
@@ -209,20 +244,45 @@ class LayerExtractor {
     }
     xlo_.swap(xhi_);
     ylo_.swap(yhi_);
-    std::fill(xhi_.begin(), xhi_.end(), kInvalidIndex);
-    std::fill(yhi_.begin(), yhi_.end(), kInvalidIndex);
+    slo_.swap(shi_);
+    rlo_.swap(rhi_);
   }
 
  private:
+  struct Row {
+    int first, last;  // the first and last x-edge with a sign change; nx and −1 when none
+    std::uint8_t s0, s1;  // the signs at the row's ends
+  };
+
+  void signs(const float* v, std::vector<std::uint8_t>& s, std::vector<Row>& rows) const {
+    const int nx = nx_;
+    for (int j = 0; j < ny_; ++j) {
+      const float* row = v + std::size_t(j) * nx;
+      std::uint8_t* out = s.data() + std::size_t(j) * nx;
+      for (int i = 0; i < nx; ++i) out[i] = row[i] < iso_;
+      Row r{nx, -1, out[0], out[nx - 1]};
+      int i = 0;
+      while (i + 1 < nx && out[i] == out[i + 1]) ++i;
+      if (i + 1 < nx) {
+        r.first = i;
+        int l = nx - 2;
+        while (out[l] == out[l + 1]) --l;
+        r.last = l;
+      }
+      rows[j] = r;
+    }
+  }
+
   Index vertex(int edge, int i, int j, int k, const float* v) {
     Index* slot;
+    Index start = hi_start_;  // slots of the hi layer and z edges: filled in this layer
     switch (edge) {
-      case 0: slot = &xlo_[std::size_t(j) * (nx_ - 1) + i]; break;
-      case 1: slot = &xlo_[std::size_t(j + 1) * (nx_ - 1) + i]; break;
+      case 0: slot = &xlo_[std::size_t(j) * (nx_ - 1) + i]; start = lo_start_; break;
+      case 1: slot = &xlo_[std::size_t(j + 1) * (nx_ - 1) + i]; start = lo_start_; break;
       case 2: slot = &xhi_[std::size_t(j) * (nx_ - 1) + i]; break;
       case 3: slot = &xhi_[std::size_t(j + 1) * (nx_ - 1) + i]; break;
-      case 4: slot = &ylo_[std::size_t(j) * nx_ + i]; break;
-      case 5: slot = &ylo_[std::size_t(j) * nx_ + i + 1]; break;
+      case 4: slot = &ylo_[std::size_t(j) * nx_ + i]; start = lo_start_; break;
+      case 5: slot = &ylo_[std::size_t(j) * nx_ + i + 1]; start = lo_start_; break;
       case 6: slot = &yhi_[std::size_t(j) * nx_ + i]; break;
       case 7: slot = &yhi_[std::size_t(j) * nx_ + i + 1]; break;
       case 8: slot = &z_[std::size_t(j) * nx_ + i]; break;
@@ -230,14 +290,16 @@ class LayerExtractor {
       case 10: slot = &z_[std::size_t(j + 1) * nx_ + i]; break;
       default: slot = &z_[std::size_t(j + 1) * nx_ + i + 1]; break;
     }
-    if (*slot != kInvalidIndex) return *slot;
+    if (*slot != kInvalidIndex && *slot >= start) return *slot;
     const int a = kEdgeCorners[edge][0], b = kEdgeCorners[edge][1];
-    // Linear interpolation, kept off the corners so no two vertices coincide.
+    // Linear interpolation along the edge's axis, kept off the corners so no two vertices
+    // coincide.
     const float t = std::clamp((iso_ - v[a]) / (v[b] - v[a]), 1e-4f, 1.0f - 1e-4f);
-    const Vec3d pa = g_.point(i + (a & 1), j + (a >> 1 & 1), k + (a >> 2 & 1));
-    const Vec3d pb = g_.point(i + (b & 1), j + (b >> 1 & 1), k + (b >> 2 & 1));
+    double c[3] = {double(i + (a & 1)), double(j + (a >> 1 & 1)), double(k + (a >> 2 & 1))};
+    c[edge >> 2] += t;
     *slot = Index(out_.positions.size());
-    out_.positions.push_back((pa + double(t) * (pb - pa)).cast<float>());
+    out_.positions.emplace_back(float(g_.origin.x() + g_.spacing * c[0]), float(g_.origin.y() + g_.spacing * c[1]),
+                                float(g_.origin.z() + g_.spacing * c[2]));
     return *slot;
   }
 
@@ -246,6 +308,9 @@ class LayerExtractor {
   Mesh& out_;
   int nx_, ny_;
   std::vector<Index> xlo_, xhi_, ylo_, yhi_, z_;
+  std::vector<std::uint8_t> slo_, shi_;
+  std::vector<Row> rlo_, rhi_;
+  Index lo_start_ = 0, hi_start_ = 0;
 };
 
 void finish_faces(Mesh& m) {
@@ -297,7 +362,7 @@ Mesh marching_cubes(const float* values, const Grid& grid, double iso, Progress&
 Mesh marching_cubes(const Node& field, const Grid& grid, double iso, double gradient_step, Progress& progress,
                     ExtractStats* stats, bool normals) {
   check_grid(grid);
-  constexpr int B = 8;  // cells per block side
+  constexpr int B = 4;  // cells per block side
   const int nx = grid.samples[0], ny = grid.samples[1], nz = grid.samples[2];
   const int bx = (nx - 2) / B + 1, by = (ny - 2) / B + 1, bz = (nz - 2) / B + 1;
   // Block states: 0 active (sampled), ±1 skipped with the sign of the field there.
@@ -341,25 +406,29 @@ Mesh marching_cubes(const Node& field, const Grid& grid, double iso, double grad
     std::uint64_t count = 0;
 #pragma omp parallel for schedule(dynamic, 8) reduction(+ : count)
     for (int j = 0; j < ny; ++j) {
-      int jbs[2], ibs[2];
+      int jbs[2];
       const int njb = blocks_of(j, by, jbs);
+      // Per block column: 0 when any block holding this row there is active, else its sign.
+      std::vector<std::int8_t> column(bx);
+      for (int ib = 0; ib < bx; ++ib) {
+        std::int8_t state = 1;
+        for (int a = 0; a < nkb && state != 0; ++a)
+          for (int b = 0; b < njb && state != 0; ++b) {
+            const std::int8_t s = block[(std::size_t(kbs[a]) * by + jbs[b]) * bx + ib];
+            state = s == 0 ? 0 : s;
+          }
+        column[ib] = state;
+      }
+      float* row = dst.data() + std::size_t(j) * nx;
       for (int i = 0; i < nx; ++i) {
-        const int nib = blocks_of(i, bx, ibs);
-        int sign = 0;
-        bool needed = false;
-        for (int a = 0; a < nkb && !needed; ++a)
-          for (int b = 0; b < njb && !needed; ++b)
-            for (int c = 0; c < nib && !needed; ++c) {
-              const int s = block[(std::size_t(kbs[a]) * by + jbs[b]) * bx + ibs[c]];
-              if (s == 0) needed = true;
-              else sign = s;
-            }
-        float& out = dst[std::size_t(j) * nx + i];
-        if (needed) {
-          out = float(field.value(grid.point(i, j, k)));
+        // Sample i lies in block column i / B, and also in the one before on a boundary.
+        const int q = i / B;
+        const bool in_q = q < bx, in_prev = i % B == 0 && q >= 1;
+        if ((in_q && column[q] == 0) || (in_prev && column[q - 1] == 0)) {
+          row[i] = float(field.value(grid.point(i, j, k)));
           ++count;
         } else {
-          out = float(iso) + (sign > 0 ? 1e30f : -1e30f);  // no crossing can reach it
+          row[i] = float(iso) + (column[in_q ? q : q - 1] > 0 ? 1e30f : -1e30f);  // no crossing can reach it
         }
       }
     }

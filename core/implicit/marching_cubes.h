@@ -13,7 +13,7 @@
 // linear interpolation of the isovalue.
 //
 // Sampling a scene: where its field is a distance bound (scene.h), the grid is cut into
-// blocks of 8³ cells and a block whose centre is farther from the surface than its half
+// blocks of 4³ cells and a block whose centre is farther from the surface than its half
 // diagonal is never sampled: it cannot hold the surface. Cost then follows the surface
 // area, not the volume. Samples are evaluated on all cores (OpenMP).
 
