@@ -20,6 +20,7 @@ find_library(OPENMESH_TOOLS OpenMeshTools REQUIRED)
 find_package(CGAL REQUIRED)
 add_executable(subdivide_bench subdivide_bench.cpp)
 target_include_directories(subdivide_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(subdivide_bench PRIVATE FACET_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data" FACET_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}")
 target_compile_definitions(subdivide_bench PRIVATE _USE_MATH_DEFINES)
 target_link_libraries(subdivide_bench PRIVATE facet_io ${OSD_CPU} ${OPENMESH_TOOLS} ${OPENMESH_CORE} CGAL::CGAL)
 

@@ -15,6 +15,7 @@
 #include <sstream>
 #include <string>
 
+#include "bench/timing.h"
 #include "core/analysis/analyze.h"
 #include "core/analysis/distance.h"
 #include "core/mesh/mesh_ops.h"
@@ -24,18 +25,9 @@
 #include "tests/test_meshes.h"
 
 using namespace facet;
+using facet::bench::best_seconds;
 
 namespace {
-
-double best_seconds(int reps, const std::function<void()>& fn) {
-  double best = 1e30;
-  for (int i = 0; i < reps; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    fn();
-    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  }
-  return best;
-}
 
 std::size_t tinyobj_parse(const std::string& text) {
   std::istringstream in(text);

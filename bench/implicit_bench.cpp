@@ -20,24 +20,16 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bench/timing.h"
 #include "core/implicit/marching_cubes.h"
 #include "core/implicit/scene.h"
 
 using namespace facet;
+using facet::bench::best_seconds;
 using namespace facet::implicit;
 using json = nlohmann::json;
 
 namespace {
-
-double best_seconds(int reps, const std::function<void()>& fn) {
-  double best = 1e30;
-  for (int i = 0; i < reps; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    fn();
-    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  }
-  return best;
-}
 
 struct Field {
   std::string name;

@@ -23,45 +23,16 @@
 #include <numbers>
 #include <string>
 
+#include "bench/timing.h"
 #include "core/io/mesh_io.h"
 #include "core/mesh/progress.h"
 #include "core/remesh/subdivide.h"
+#include "tests/test_meshes.h"
 
 using namespace facet;
+using facet::bench::best_seconds;
 
 namespace {
-
-double best_seconds(int reps, const std::function<void()>& fn) {
-  double best = 1e30;
-  for (int i = 0; i < reps; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    fn();
-    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  }
-  return best;
-}
-
-// A torus of nu × nv quads (or twice as many triangles).
-Mesh torus(int nu, int nv, bool triangles) {
-  Mesh m;
-  for (int i = 0; i < nu; ++i)
-    for (int j = 0; j < nv; ++j) {
-      const double u = 2 * std::numbers::pi * i / nu, v = 2 * std::numbers::pi * j / nv;
-      m.positions.push_back(Vec3f(float((1 + 0.4 * std::cos(v)) * std::cos(u)), float((1 + 0.4 * std::cos(v)) * std::sin(u)), float(0.4 * std::sin(v))));
-    }
-  auto id = [&](int i, int j) { return Index(((i + nu) % nu) * nv + (j + nv) % nv); };
-  for (int i = 0; i < nu; ++i)
-    for (int j = 0; j < nv; ++j) {
-      const Index a = id(i, j), b = id(i + 1, j), c = id(i + 1, j + 1), d = id(i, j + 1);
-      if (triangles) {
-        m.add_face({a, b, c});
-        m.add_face({a, c, d});
-      } else {
-        m.add_face({a, b, c, d});
-      }
-    }
-  return m;
-}
 
 struct OsdPoint {
   float p[3];
@@ -183,10 +154,10 @@ int main(int argc, char** argv) {
   cases.push_back({"spot_control_mesh.obj", io::read_mesh_file(data + "/spot_control_mesh.obj"), false});
   cases.push_back({"halftunnel.off", io::read_mesh_file(data + "/halftunnel.off"), false});
   cases.push_back({"spot_quadrangulated.obj", io::read_mesh_file(data + "/spot_quadrangulated.obj"), false});
-  cases.push_back({"torus, 100k quads", torus(400, 250, false), false});
+  cases.push_back({"torus, 100k quads", testing::torus(1, 0.4, 400, 250, false), false});
   cases.push_back({"kitten.off", io::read_mesh_file(data + "/kitten.off"), true});
   cases.push_back({"fandisk.obj", io::read_mesh_file(data + "/fandisk.obj"), true});
-  cases.push_back({"torus, 100k triangles", torus(250, 200, true), true});
+  cases.push_back({"torus, 100k triangles", testing::torus(1, 0.4, 250, 200, true), true});
 
   std::printf("| subdivision | level | faces out | Facet | OpenSubdiv | OpenMesh | CGAL | Facet / OpenSubdiv |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");

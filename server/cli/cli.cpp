@@ -67,14 +67,8 @@ struct Args {
 
 // A flag's number; UsageError naming the flag otherwise.
 double number(const std::string& flag, const std::string& v) {
-  try {
-    std::size_t used = 0;
-    const double d = std::stod(v, &used);
-    if (used != v.size() || !std::isfinite(d)) throw std::invalid_argument(v);
-    return d;
-  } catch (const std::exception&) {
-    throw UsageError(flag + " needs a number, got '" + v + "'");
-  }
+  if (const auto d = jobs::parse_number(v)) return *d;
+  throw UsageError(flag + " needs a number, got '" + v + "'");
 }
 
 // `count` numbers separated by `sep`, as in --eye 1,2,3 or --viewport 1920x1080.

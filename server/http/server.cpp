@@ -82,15 +82,9 @@ std::string escape_label(const std::string& s) {
 std::optional<double> query_number(const httplib::Request& req, const char* key) {
   if (!req.has_param(key)) return std::nullopt;
   const std::string v = req.get_param_value(key);
-  try {
-    std::size_t used = 0;
-    const double d = std::stod(v, &used);
-    if (used != v.size() || !std::isfinite(d)) throw std::invalid_argument(v);
-    return d;
-  } catch (const std::exception&) {
-    throw HttpError(400, "Bad query parameter", std::string(key) + " must be a number, got '" + v + "'",
-                    json::array({{{"pointer", std::string("?") + key}, {"message", "must be a number"}}}));
-  }
+  if (const auto d = jobs::parse_number(v)) return d;
+  throw HttpError(400, "Bad query parameter", std::string(key) + " must be a number, got '" + v + "'",
+                  json::array({{{"pointer", std::string("?") + key}, {"message", "must be a number"}}}));
 }
 
 // ?format=, or `fallback` when it is absent.

@@ -24,6 +24,17 @@ json optional_number_param(double min, double max, const std::string& descriptio
   j[exclusive_min ? "exclusiveMinimum" : "minimum"] = min;
   return j;
 }
+std::optional<double> parse_number(const std::string& text) {
+  try {
+    std::size_t used = 0;
+    const double d = std::stod(text, &used);
+    if (used != text.size() || !std::isfinite(d)) return std::nullopt;
+    return d;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
 json vec3_param(const std::array<double, 3>& def, const std::string& description) {
   return {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3},
           {"default", def}, {"description", description}};

@@ -4,6 +4,7 @@
 // subset of JSON Schema those schemas use. Errors carry a JSON pointer to the bad field.
 
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,9 @@ json number_param(double def, double min, double max, const std::string& descrip
 //! Parameters without a default: absent unless given.
 json optional_int_param(long long min, long long max, const std::string& description);
 json optional_number_param(double min, double max, const std::string& description, bool exclusive_min = false);
+//! The whole of `text` as a finite number, or nothing (for flags and query parameters).
+std::optional<double> parse_number(const std::string& text);
+
 //! A point or vector [x, y, z].
 json vec3_param(const std::array<double, 3>& def, const std::string& description);
 //! An array of points [[x, y, z], ...] without a default.
