@@ -363,6 +363,8 @@ Mesh marching_cubes(const Node& field, const Grid& grid, double iso, double grad
                     ExtractStats* stats, bool normals) {
   check_grid(grid);
   constexpr int B = 4;  // cells per block side
+  constexpr int kMaxBlocks = 4096;
+  if ((grid.samples[0] - 2) / B + 1 > kMaxBlocks) throw InvalidInput("the grid is too wide (more than 16384 cells along x)");
   const int nx = grid.samples[0], ny = grid.samples[1], nz = grid.samples[2];
   const int bx = (nx - 2) / B + 1, by = (ny - 2) / B + 1, bz = (nz - 2) / B + 1;
   // Block states: 0 active (sampled), ±1 skipped with the sign of the field there.
@@ -409,7 +411,7 @@ Mesh marching_cubes(const Node& field, const Grid& grid, double iso, double grad
       int jbs[2];
       const int njb = blocks_of(j, by, jbs);
       // Per block column: 0 when any block holding this row there is active, else its sign.
-      std::vector<std::int8_t> column(bx);
+      std::int8_t column[kMaxBlocks];
       for (int ib = 0; ib < bx; ++ib) {
         std::int8_t state = 1;
         for (int a = 0; a < nkb && state != 0; ++a)
@@ -420,16 +422,21 @@ Mesh marching_cubes(const Node& field, const Grid& grid, double iso, double grad
         column[ib] = state;
       }
       float* row = dst.data() + std::size_t(j) * nx;
-      for (int i = 0; i < nx; ++i) {
-        // Sample i lies in block column i / B, and also in the one before on a boundary.
-        const int q = i / B;
-        const bool in_q = q < bx, in_prev = i % B == 0 && q >= 1;
-        if ((in_q && column[q] == 0) || (in_prev && column[q - 1] == 0)) {
-          row[i] = float(field.value(grid.point(i, j, k)));
-          ++count;
-        } else {
-          row[i] = float(iso) + (column[in_q ? q : q - 1] > 0 ? 1e30f : -1e30f);  // no crossing can reach it
+      auto eval = [&](int i) {
+        row[i] = float(field.value(grid.point(i, j, k)));
+        ++count;
+      };
+      // Column ib holds samples ib·B … ib·B + B (the last one shared with the next column).
+      for (int ib = 0; ib < bx; ++ib) {
+        const int s0 = ib * B, s1 = ib + 1 == bx ? nx - 1 : s0 + B - 1;
+        if (column[ib] == 0) {
+          for (int i = s0; i <= s1; ++i) eval(i);
+          continue;
         }
+        const float fill = float(iso) + (column[ib] > 0 ? 1e30f : -1e30f);  // no crossing can reach it
+        if (ib > 0 && column[ib - 1] == 0) eval(s0);
+        else row[s0] = fill;
+        std::fill(row + s0 + 1, row + s1 + 1, fill);
       }
     }
     evaluated += count;

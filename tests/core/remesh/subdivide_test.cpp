@@ -42,7 +42,7 @@ const Case kCases[] = {
     {"catmark_torus.obj", "catmull_clark", 3, false},      // closed, genus 1
     {"catmark_cube.obj", "catmull_clark", 3, false},
     {"hole_capsule.off", "catmull_clark", 3, false},       // three holes
-    {"halftunnel.off", "catmull_clark", 2, false},         // three holes
+    {"halftunnel.off", "catmull_clark", 3, false},         // three holes
     {"TinyTorus.obj", "loop", 3, false},                   // closed triangles, genus 1
     {"icosahedron_ascii.stl", "loop", 3, false},
     {"hole_capsule.off", "loop", 3, true},                 // triangles with holes
