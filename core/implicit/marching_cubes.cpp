@@ -173,7 +173,9 @@ const FlatTable& flat_table() {
 // current when its id is at least the first id of the layer that fills it.
 class LayerExtractor {
  public:
-  LayerExtractor(const Grid& g, double iso, Mesh& out) : g_(g), iso_(float(iso)), out_(out) {
+  LayerExtractor(const Grid& g, double iso, Mesh& out)
+      : g_(g), iso_(float(iso)), origin_{float(g.origin.x()), float(g.origin.y()), float(g.origin.z())},
+        spacing_(float(g.spacing)), out_(out) {
     nx_ = g.samples[0];
     ny_ = g.samples[1];
     xlo_.assign(std::size_t(nx_ - 1) * ny_, kInvalidIndex);
@@ -221,6 +223,12 @@ class LayerExtractor {
       const float* l1 = l0 + nx;
       const float* h0 = hi + std::size_t(j) * nx;
       const float* h1 = h0 + nx;
+      const float* const rows[4] = {l0, l1, h0, h1};  // corner c is rows[c >> 1][i + (c & 1)]
+      // The slot of cube edge e of cell i in this row is slots[e] + i.
+      const std::size_t xr = std::size_t(j) * (nx - 1), yr = std::size_t(j) * nx;
+      Index* const slots[12] = {&xlo_[xr], &xlo_[xr + nx - 1], &xhi_[xr], &xhi_[xr + nx - 1],
+                                &ylo_[yr], &ylo_[yr + 1],      &yhi_[yr], &yhi_[yr + 1],
+                                &z_[yr],   &z_[yr + 1],        &z_[yr + nx], &z_[yr + nx + 1]};
       // The corner bits of sample column i (x = 0 corners of a cell) and of i + 1 (x = 1).
       int left = a0[i0] | a1[i0] << 2 | b0[i0] << 4 | b1[i0] << 6;
       for (int i = i0; i < i1; ++i) {
@@ -228,14 +236,13 @@ class LayerExtractor {
         const int config = left | right << 1;
         left = right;
         if (config == 0 || config == 255) continue;
-        const float v[8] = {l0[i], l0[i + 1], l1[i], l1[i + 1], h0[i], h0[i + 1], h1[i], h1[i + 1]};
         Index vid[12];
         std::uint16_t have = 0;
         const std::uint8_t* e = t.edges[config];
         for (int n = 0; n < 3 * t.count[config]; ++n) {
           const int edge = e[n];
           if (!(have >> edge & 1)) {
-            vid[edge] = vertex(edge, i, j, k, v);
+            vid[edge] = vertex(edge, slots[edge] + i, i, j, k, rows);
             have |= std::uint16_t(1u << edge);
           }
           out_.corners.push_back(vid[edge]);
@@ -273,38 +280,28 @@ class LayerExtractor {
     }
   }
 
-  Index vertex(int edge, int i, int j, int k, const float* v) {
-    Index* slot;
-    Index start = hi_start_;  // slots of the hi layer and z edges: filled in this layer
-    switch (edge) {
-      case 0: slot = &xlo_[std::size_t(j) * (nx_ - 1) + i]; start = lo_start_; break;
-      case 1: slot = &xlo_[std::size_t(j + 1) * (nx_ - 1) + i]; start = lo_start_; break;
-      case 2: slot = &xhi_[std::size_t(j) * (nx_ - 1) + i]; break;
-      case 3: slot = &xhi_[std::size_t(j + 1) * (nx_ - 1) + i]; break;
-      case 4: slot = &ylo_[std::size_t(j) * nx_ + i]; start = lo_start_; break;
-      case 5: slot = &ylo_[std::size_t(j) * nx_ + i + 1]; start = lo_start_; break;
-      case 6: slot = &yhi_[std::size_t(j) * nx_ + i]; break;
-      case 7: slot = &yhi_[std::size_t(j) * nx_ + i + 1]; break;
-      case 8: slot = &z_[std::size_t(j) * nx_ + i]; break;
-      case 9: slot = &z_[std::size_t(j) * nx_ + i + 1]; break;
-      case 10: slot = &z_[std::size_t(j + 1) * nx_ + i]; break;
-      default: slot = &z_[std::size_t(j + 1) * nx_ + i + 1]; break;
-    }
+  // Edges 0, 1, 4, 5 lie in the lo layer (filled by the layer before), the others in the hi
+  // layer or between the two (filled now).
+  static constexpr std::uint16_t kLoEdges = 1u << 0 | 1u << 1 | 1u << 4 | 1u << 5;
+
+  Index vertex(int edge, Index* slot, int i, int j, int k, const float* const* rows) {
+    const Index start = (kLoEdges >> edge & 1) ? lo_start_ : hi_start_;
     if (*slot != kInvalidIndex && *slot >= start) return *slot;
     const int a = kEdgeCorners[edge][0], b = kEdgeCorners[edge][1];
+    const float va = rows[a >> 1][i + (a & 1)], vb = rows[b >> 1][i + (b & 1)];
     // Linear interpolation along the edge's axis, kept off the corners so no two vertices
     // coincide.
-    const float t = std::clamp((iso_ - v[a]) / (v[b] - v[a]), 1e-4f, 1.0f - 1e-4f);
-    double c[3] = {double(i + (a & 1)), double(j + (a >> 1 & 1)), double(k + (a >> 2 & 1))};
+    const float t = std::clamp((iso_ - va) / (vb - va), 1e-4f, 1.0f - 1e-4f);
+    float c[3] = {float(i + (a & 1)), float(j + (a >> 1 & 1)), float(k + (a >> 2 & 1))};
     c[edge >> 2] += t;
     *slot = Index(out_.positions.size());
-    out_.positions.emplace_back(float(g_.origin.x() + g_.spacing * c[0]), float(g_.origin.y() + g_.spacing * c[1]),
-                                float(g_.origin.z() + g_.spacing * c[2]));
+    out_.positions.emplace_back(origin_[0] + spacing_ * c[0], origin_[1] + spacing_ * c[1], origin_[2] + spacing_ * c[2]);
     return *slot;
   }
 
   const Grid& g_;
   float iso_;
+  float origin_[3], spacing_;
   Mesh& out_;
   int nx_, ny_;
   std::vector<Index> xlo_, xhi_, ylo_, yhi_, z_;
