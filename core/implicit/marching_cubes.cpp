@@ -174,7 +174,7 @@ const FlatTable& flat_table() {
 class LayerExtractor {
  public:
   LayerExtractor(const Grid& g, double iso, Mesh& out)
-      : g_(g), iso_(float(iso)), origin_{float(g.origin.x()), float(g.origin.y()), float(g.origin.z())},
+      : iso_(float(iso)), origin_{float(g.origin.x()), float(g.origin.y()), float(g.origin.z())},
         spacing_(float(g.spacing)), out_(out) {
     nx_ = g.samples[0];
     ny_ = g.samples[1];
@@ -299,7 +299,6 @@ class LayerExtractor {
     return *slot;
   }
 
-  const Grid& g_;
   float iso_;
   float origin_[3], spacing_;
   Mesh& out_;

@@ -512,7 +512,7 @@ Mesh subdivide(const Mesh& mesh, const SubdivideOptions& options, Progress& prog
   apply_tags(mesh, level);
 
   Mesh out;
-  auto corner_attribute = [&](auto src, auto& dst) {
+  auto corner_attribute = [&](const auto& src, auto& dst) {
     dst.values = src.values;
     if (src.per_corner()) {
       dst.indices.resize(kept_corners.size());
