@@ -28,6 +28,17 @@ Stats stats_of(const std::vector<double>& values) {
 }
 }  // namespace
 
+double symmetric_range(const std::vector<double>& values, int percent) {
+  std::vector<double> mags;
+  mags.reserve(values.size());
+  for (double x : values)
+    if (std::isfinite(x)) mags.push_back(std::abs(x));
+  if (mags.empty()) return 0;
+  auto nth = mags.begin() + static_cast<std::ptrdiff_t>((mags.size() - 1) * percent / 100);
+  std::nth_element(mags.begin(), nth, mags.end());
+  return *nth;
+}
+
 Vec4f diverging_color(double t) {
   t = std::clamp(t, -1.0, 1.0);
   // Blue (0.23, 0.30, 0.75) - white - red (0.70, 0.02, 0.15), after Moreland's cool-warm map.
@@ -81,18 +92,7 @@ AnalysisResult analyze(const Mesh& mesh, const AnalyzeOptions& options, Progress
   result.mesh = mesh;
   if (options.color_by != ColorBy::None) {
     const auto& values = options.color_by == ColorBy::Gaussian ? k.gaussian : k.mean;
-    // Symmetric range from the 95th percentile of |value|, so a few spikes do not wash the
-    // map out.
-    std::vector<double> mags;
-    mags.reserve(values.size());
-    for (double x : values)
-      if (std::isfinite(x)) mags.push_back(std::abs(x));
-    double range = 0;
-    if (!mags.empty()) {
-      auto nth = mags.begin() + static_cast<std::ptrdiff_t>((mags.size() - 1) * 95 / 100);
-      std::nth_element(mags.begin(), nth, mags.end());
-      range = *nth;
-    }
+    const double range = symmetric_range(values, 95);
     Attribute<Vec4f> colors;
     colors.values.assign(mesh.num_vertices(), diverging_color(0));
     for (Index v = 0; v < hm.num_vertices(); ++v) {

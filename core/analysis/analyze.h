@@ -3,6 +3,7 @@
 // as pmp's analyze() and trimesh's properties give them.
 
 #include <optional>
+#include <vector>
 
 #include "core/analysis/curvature.h"
 #include "core/mesh/mesh.h"
@@ -50,5 +51,9 @@ AnalysisResult analyze(const Mesh& mesh, const AnalyzeOptions& options, Progress
 
 //! Diverging colour map (blue, white, red) for t in [-1, 1]; linear RGBA.
 Vec4f diverging_color(double t);
+
+//! The `percent`-th percentile of |x| over the finite values: a symmetric range for
+//! diverging_color that a few spikes do not wash out. 0 when there are none.
+double symmetric_range(const std::vector<double>& values, int percent);
 
 }  // namespace facet

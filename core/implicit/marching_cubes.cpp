@@ -52,15 +52,14 @@ std::vector<Face> cube_faces() {
 }
 
 // Whether cube edges a and b lie on a common face (their corners agree on some axis).
+Vec3d edge_midpoint(int e) { return 0.5 * (corner_position(kEdgeCorners[e][0]) + corner_position(kEdgeCorners[e][1])); }
+
 bool share_face(int a, int b) {
-  const Vec3d pa = 0.5 * (corner_position(kEdgeCorners[a][0]) + corner_position(kEdgeCorners[a][1]));
-  const Vec3d pb = 0.5 * (corner_position(kEdgeCorners[b][0]) + corner_position(kEdgeCorners[b][1]));
+  const Vec3d pa = edge_midpoint(a), pb = edge_midpoint(b);
   for (int axis = 0; axis < 3; ++axis)
     if (pa[axis] != 0.5 && pa[axis] == pb[axis]) return true;
   return false;
 }
-
-Vec3d edge_midpoint(int e) { return 0.5 * (corner_position(kEdgeCorners[e][0]) + corner_position(kEdgeCorners[e][1])); }
 
 // Builds the triangles of one configuration as described in the header.
 std::vector<std::array<std::uint8_t, 3>> build_case(int config, const std::vector<Face>& faces) {

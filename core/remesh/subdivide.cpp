@@ -448,7 +448,7 @@ void refine_face_varying(const Level& L, Attribute<T>& a, bool catmark) {
       a.values.push_back(c / float(e - b));
     }
   }
-  std::vector<Index> idx(catmark ? 4 * C : 4 * C);
+  std::vector<Index> idx(4 * C);  // four child corners per parent corner, both schemes
   for (std::size_t f = 0; f < F; ++f) {
     const Index b = L.begin(f), e = L.end(f);
     if (catmark) {

@@ -98,11 +98,7 @@ JobResult run_implicit(const Mesh*, const json& params, Progress& progress) {
     std::vector<double> k(mesh.num_vertices());
 #pragma omp parallel for schedule(static)
     for (std::size_t v = 0; v < k.size(); ++v) k[v] = implicit::mean_curvature(*scene, mesh.positions[v].cast<double>(), h);
-    std::vector<double> mags(k.size());
-    for (std::size_t v = 0; v < k.size(); ++v) mags[v] = std::abs(k[v]);
-    // A symmetric range from the 98th percentile of |H|, so a few sharp spots do not wash it out.
-    std::nth_element(mags.begin(), mags.begin() + std::ptrdiff_t(0.98 * double(mags.size() - 1)), mags.end());
-    const double range = std::max(mags[std::size_t(0.98 * double(mags.size() - 1))], 1e-12);
+    const double range = std::max(symmetric_range(k, 98), 1e-12);
     mesh.colors.values.resize(k.size());
     double lo = 1e300, hi = -1e300, sum = 0;
     for (std::size_t v = 0; v < k.size(); ++v) {
