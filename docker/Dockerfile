@@ -1,6 +1,7 @@
 # Facet: build stage with the -dev packages, runtime stage with the shared libraries only.
 # Plain Dockerfile syntax (no heredocs, no COPY --link) so older builders (buildah 1.28) take it.
-# Build from the repository root:  docker build -f docker/Dockerfile -t facet .
+# Build from the repository root, after scripts/install-deps (the page's npm packages):
+#   docker build -f docker/Dockerfile -t facet .
 FROM debian:bookworm-slim AS build
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
@@ -28,6 +29,11 @@ RUN apt-get update \
  && chown facet:facet /data
 COPY --from=build /src/build/facet /usr/bin/facet
 COPY proto /usr/share/facet/proto
+# The page and the parts of three.js and lil-gui it imports (web/node_modules from `npm ci`
+# in web/, which scripts/install-deps runs; .dockerignore lets only those files in).
+COPY web /usr/share/facet/web
+RUN test -f /usr/share/facet/web/node_modules/three/build/three.module.js \
+ || { echo "web/node_modules is missing: run scripts/install-deps (or npm ci in web/) before building" >&2; exit 1; }
 # Every setting of `facet serve` (SPEC §3) as an environment variable; see the README.
 ENV FACET_HOST=0.0.0.0 \
     FACET_PORT=8080 \

@@ -46,3 +46,13 @@ if(NODE AND NOT FACET_SANITIZE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node/node_
   add_test(NAME openapi_contract COMMAND ${NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/node/openapi.test.mjs)
   set_tests_properties(openapi_contract PROPERTIES ENVIRONMENT "FACET_EXE=$<TARGET_FILE:facet>" TIMEOUT 120)
 endif()
+
+# The web page in Debian's chromium (playwright-core) against a real `facet serve`. Alone
+# (RUN_SERIAL): it times a cancel and renders with SwiftShader on the CPU.
+if(NODE AND NOT FACET_SANITIZE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node/node_modules/playwright-core)
+  add_test(NAME page_tests COMMAND ${NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/node/page.test.mjs)
+  set_tests_properties(page_tests PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE
+    ENVIRONMENT "FACET_EXE=$<TARGET_FILE:facet>;FACET_TEST_OUTPUT_DIR=${FACET_TEST_OUTPUT_DIR}")
+elseif(NOT FACET_SANITIZE)
+  message(WARNING "playwright-core not installed (tests/node): run scripts/install-deps")
+endif()

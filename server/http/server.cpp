@@ -87,6 +87,32 @@ std::optional<double> query_number(const httplib::Request& req, const char* key)
                   json::array({{{"pointer", std::string("?") + key}, {"message", "must be a number"}}}));
 }
 
+// ?limit= of the list routes: 1..1000, 50 when absent.
+std::size_t query_limit(const httplib::Request& req) {
+  const double limit = query_number(req, "limit").value_or(50);
+  if (!(limit >= 1 && limit <= 1000))
+    throw HttpError(400, "Bad query parameter", "limit must be in 1..1000",
+                    json::array({{{"pointer", "?limit"}, {"message", "must be in 1..1000"}}}));
+  return static_cast<std::size_t>(limit);
+}
+
+// ?name= of an upload: the file's name, for people. Kept printable and short; never a path.
+std::string upload_name(const httplib::Request& req) {
+  if (!req.has_param("name")) return "";
+  std::string name = req.get_param_value("name");
+  if (const auto slash = name.find_last_of("/\\"); slash != std::string::npos) name = name.substr(slash + 1);
+  std::string out;
+  for (unsigned char c : name)
+    if (c >= 0x20 && c != 0x7f) out += static_cast<char>(c);
+  if (out.size() > 200) {
+    std::size_t cut = 200;
+    while (cut > 0 && (static_cast<unsigned char>(out[cut]) & 0xC0) == 0x80) --cut;  // not inside a UTF-8 character
+    out.resize(cut);
+  }
+  // Invalid UTF-8 becomes U+FFFD, so the records stay valid JSON.
+  return json::parse(json(out).dump(-1, ' ', false, json::error_handler_t::replace)).get<std::string>();
+}
+
 // ?format=, or `fallback` when it is absent.
 io::Format query_format(const httplib::Request& req, io::Format fallback) {
   if (!req.has_param("format")) return fallback;
@@ -147,6 +173,7 @@ struct Server::Impl {
     json j = {{"id", m.id}, {"format", m.format}, {"stats", m.stats}, {"created_at", m.created_at}, {"bytes", m.bytes},
               {"links", {{"self", "/v1/meshes/" + m.id}, {"file", "/v1/meshes/" + m.id + "/file"}}}};
     if (!m.source_job.empty()) j["job"] = m.source_job;
+    if (!m.name.empty()) j["name"] = m.name;
     return j;
   }
   static void send_json(httplib::Response& res, int status, const json& body) {
@@ -237,6 +264,16 @@ struct Server::Impl {
     http.Post("/v1/meshes", [this](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
       upload(req, res, reader);
     });
+    http.Get("/v1/meshes", [this](const httplib::Request& req, httplib::Response& res) {
+      const std::string source = req.has_param("source") ? req.get_param_value("source") : "upload";
+      if (source != "upload" && source != "all")
+        throw HttpError(400, "Bad query parameter", "source must be upload or all",
+                        json::array({{{"pointer", "?source"}, {"message", "must be upload or all"}}}));
+      const std::size_t limit = query_limit(req);
+      json out = json::array();
+      for (const auto& m : store->list_meshes(source == "upload", limit)) out.push_back(mesh_json(m));
+      send_json(res, 200, {{"meshes", out}});
+    });
     http.Get(R"(/v1/meshes/([^/]+))", [this](const httplib::Request& req, httplib::Response& res) {
       send_json(res, 200, mesh_json(mesh_or_404(req.matches[1])));
     });
@@ -257,11 +294,9 @@ struct Server::Impl {
           throw HttpError(400, "Bad query parameter", "status must be queued, running, succeeded, failed or cancelled",
                           json::array({{{"pointer", "?status"}, {"message", "unknown status"}}}));
       }
-      const double limit = query_number(req, "limit").value_or(50);
-      if (limit < 1 || limit > 1000)
-        throw HttpError(400, "Bad query parameter", "limit must be in 1..1000", json::array({{{"pointer", "?limit"}, {"message", "must be in 1..1000"}}}));
+      const std::size_t limit = query_limit(req);
       json out = json::array();
-      for (const auto& r : store->list_jobs(status, req.get_param_value("type"), static_cast<std::size_t>(limit))) {
+      for (const auto& r : store->list_jobs(status, req.get_param_value("type"), limit)) {
         auto live = manager->get(r.id);
         out.push_back(jobs::job_record_json(live ? *live : r));
       }
@@ -343,7 +378,8 @@ struct Server::Impl {
       fs::remove(tmp, ec);
       throw HttpError(400, "Empty body", "POST /v1/meshes needs the mesh file as the request body");
     }
-    const jobs::MeshRecord m = manager->add_mesh_file(tmp, f == io::Format::Unknown ? "" : io::format_name(f), sha.hex(), bytes);
+    const jobs::MeshRecord m =
+        manager->add_mesh_file(tmp, f == io::Format::Unknown ? "" : io::format_name(f), sha.hex(), bytes, "", upload_name(req));
     res.set_header("Location", "/v1/meshes/" + m.id);
     send_json(res, 201, mesh_json(m));
   }

@@ -141,7 +141,7 @@ std::optional<std::pair<JobRecord, std::uint64_t>> JobManager::wait_change(const
 }
 
 MeshRecord JobManager::add_mesh_file(const std::string& temp_file, const std::string& format, const std::string& sha256,
-                                     std::uint64_t bytes, const std::string& source_job) {
+                                     std::uint64_t bytes, const std::string& source_job, const std::string& name) {
   std::error_code ec;
   Mesh mesh;
   io::Format f = io::parse_format(format);
@@ -173,6 +173,7 @@ MeshRecord JobManager::add_mesh_file(const std::string& temp_file, const std::st
   rec.stats = mesh_stats(mesh);
   rec.created_at = iso_time_now();
   rec.source_job = source_job;
+  rec.name = name;
   store_.put_mesh(rec);
   return rec;
 }

@@ -63,7 +63,7 @@ class JobManager {
   //! Stores an uploaded or produced mesh file (a temporary file of the store) after decoding
   //! it; throws Unprocessable naming the problem when it cannot be read or is over a limit.
   MeshRecord add_mesh_file(const std::string& temp_file, const std::string& format, const std::string& sha256,
-                           std::uint64_t bytes, const std::string& source_job = "");
+                           std::uint64_t bytes, const std::string& source_job = "", const std::string& name = "");
   //! Decodes a stored mesh.
   Mesh load_mesh(const MeshRecord& record);
 

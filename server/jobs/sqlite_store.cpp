@@ -118,6 +118,8 @@ json parse_or(const std::string& s, json fallback) {
   return j.is_discarded() ? fallback : j;
 }
 
+#define MESH_COLUMNS "id, format, sha256, bytes, stats, created_at, source_job, name"
+
 class SqliteStore final : public Store {
  public:
   explicit SqliteStore(const std::string& dir) : dir_(dir) {
@@ -139,6 +141,10 @@ class SqliteStore final : public Store {
          " result_report TEXT, result_stats TEXT, seconds REAL)");
     exec("CREATE INDEX IF NOT EXISTS jobs_created ON jobs(created_at)");
     exec("INSERT OR IGNORE INTO meta VALUES ('schema_version', '1')");
+    // Version 2: meshes remember the uploaded file's name.
+    if (!has_column("meshes", "name")) exec("ALTER TABLE meshes ADD COLUMN name TEXT NOT NULL DEFAULT ''");
+    exec("UPDATE meta SET value = '2' WHERE key = 'schema_version'");
+    exec("CREATE INDEX IF NOT EXISTS meshes_created ON meshes(created_at)");
   }
   ~SqliteStore() override { sqlite3_close(db_); }
 
@@ -167,26 +173,27 @@ class SqliteStore final : public Store {
 
   void put_mesh(const MeshRecord& m) override {
     std::lock_guard lock(mu_);
-    Statement s(db_, "INSERT OR REPLACE INTO meshes VALUES (?,?,?,?,?,?,?)");
+    Statement s(db_, "INSERT OR REPLACE INTO meshes (" MESH_COLUMNS ") VALUES (?,?,?,?,?,?,?,?)");
     s.bind(1, m.id).bind(2, m.format).bind(3, m.sha256).bind_int(4, static_cast<long long>(m.bytes)).bind(5, m.stats.dump())
-        .bind(6, m.created_at).bind(7, m.source_job);
+        .bind(6, m.created_at).bind(7, m.source_job).bind(8, m.name);
     s.step();
   }
 
   std::optional<MeshRecord> get_mesh(const std::string& id) override {
     std::lock_guard lock(mu_);
-    Statement s(db_, "SELECT id, format, sha256, bytes, stats, created_at, source_job FROM meshes WHERE id = ?");
+    Statement s(db_, "SELECT " MESH_COLUMNS " FROM meshes WHERE id = ?");
     s.bind(1, id);
     if (!s.step()) return std::nullopt;
-    MeshRecord m;
-    m.id = s.text(0);
-    m.format = s.text(1);
-    m.sha256 = s.text(2);
-    m.bytes = static_cast<std::uint64_t>(s.integer(3));
-    m.stats = parse_or(s.text(4), json::object());
-    m.created_at = s.text(5);
-    m.source_job = s.text(6);
-    return m;
+    return mesh_row(s);
+  }
+
+  std::vector<MeshRecord> list_meshes(bool uploads_only, std::size_t limit) override {
+    std::lock_guard lock(mu_);
+    Statement s(db_, "SELECT " MESH_COLUMNS " FROM meshes WHERE (?1 = 0 OR source_job = '') ORDER BY created_at DESC, rowid DESC LIMIT ?2");
+    s.bind_int(1, uploads_only ? 1 : 0).bind_int(2, static_cast<long long>(limit));
+    std::vector<MeshRecord> out;
+    while (s.step()) out.push_back(mesh_row(s));
+    return out;
   }
 
   bool delete_mesh(const std::string& id) override {
@@ -271,6 +278,26 @@ class SqliteStore final : public Store {
       sqlite3_free(err);
       throw std::runtime_error("sqlite: " + msg);
     }
+  }
+
+  bool has_column(const char* table, const char* column) {
+    Statement s(db_, (std::string("PRAGMA table_info(") + table + ")").c_str());
+    while (s.step())
+      if (s.text(1) == column) return true;
+    return false;
+  }
+
+  static MeshRecord mesh_row(const Statement& s) {
+    MeshRecord m;
+    m.id = s.text(0);
+    m.format = s.text(1);
+    m.sha256 = s.text(2);
+    m.bytes = static_cast<std::uint64_t>(s.integer(3));
+    m.stats = parse_or(s.text(4), json::object());
+    m.created_at = s.text(5);
+    m.source_job = s.text(6);
+    m.name = s.text(7);
+    return m;
   }
 
   bool delete_mesh_locked(const std::string& id) {

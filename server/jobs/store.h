@@ -24,6 +24,7 @@ struct MeshRecord {
   json stats = json::object();
   std::string created_at;
   std::string source_job;  //!< the job that made it; empty for uploads
+  std::string name;        //!< the uploaded file's name (?name=), for people; may be empty
 };
 
 enum class JobStatus { Queued, Running, Succeeded, Failed, Cancelled };
@@ -64,6 +65,8 @@ class Store {
   virtual std::optional<MeshRecord> get_mesh(const std::string& id) = 0;
   //! Removes the record, and the blob when no other record uses it.
   virtual bool delete_mesh(const std::string& id) = 0;
+  //! Meshes newest first; uploads only (no job results) when `uploads_only`.
+  virtual std::vector<MeshRecord> list_meshes(bool uploads_only, std::size_t limit) = 0;
 
   virtual void put_job(const JobRecord& job) = 0;  //!< insert or replace
   virtual std::optional<JobRecord> get_job(const std::string& id) = 0;

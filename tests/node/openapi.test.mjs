@@ -78,9 +78,13 @@ test('every route answers as the contract says', async () => {
   assert.ok(types.body.some((t) => t.name === 'analyze'));
 
   const mesh = readFileSync(join(root, 'tests', 'data', 'spot_control_mesh.obj'));
-  const up = await check('/v1/meshes', 'post', '/v1/meshes', { body: mesh, headers: { 'content-type': 'model/obj' } });
+  const up = await check('/v1/meshes', 'post', '/v1/meshes?name=spot.obj', { body: mesh, headers: { 'content-type': 'model/obj' } });
   assert.equal(up.res.status, 201);
+  assert.equal(up.body.name, 'spot.obj');
   const id = up.body.id;
+  const listed = await check('/v1/meshes', 'get', '/v1/meshes?limit=5');
+  assert.equal(listed.body.meshes[0].id, id);
+  await check('/v1/meshes', 'get', '/v1/meshes?source=bogus');
   await check('/v1/meshes', 'post', '/v1/meshes', { body: 'garbage\x01\x02', headers: { 'content-type': 'application/octet-stream' } });
   await check('/v1/meshes/{id}', 'get', `/v1/meshes/${id}`);
   await check('/v1/meshes/{id}', 'get', '/v1/meshes/m-missing');

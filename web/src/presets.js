@@ -1,0 +1,57 @@
+// Ready-made params for the job types that build their own geometry. A preset is offered only
+// when its job type exists on the server; its params fill the generated form.
+
+export const PRESETS = {
+  implicit: [
+    {
+      name: 'Blended spheres minus a cylinder',
+      params: {
+        resolution: 128, color_by: 'curvature',
+        scene: { op: 'difference', children: [
+          { op: 'blend', mode: 'union', p: 6, children: [
+            { op: 'sphere', center: [-0.6, 0, 0], radius: 1 },
+            { op: 'sphere', center: [0.8, 0, 0], radius: 0.8 }] },
+          { op: 'transform', rotate_deg: [90, 0, 0], child: { op: 'cylinder', radius: 0.3 } }] },
+      },
+    },
+    {
+      name: 'CSG: rounded cube with three holes',
+      params: {
+        resolution: 128,
+        scene: { op: 'difference', children: [
+          { op: 'intersection', children: [
+            { op: 'box', min: [-1, -1, -1], max: [1, 1, 1] },
+            { op: 'sphere', center: [0, 0, 0], radius: 1.35 }] },
+          { op: 'union', children: [
+            { op: 'cylinder', axis: [1, 0, 0], radius: 0.5 },
+            { op: 'cylinder', axis: [0, 1, 0], radius: 0.5 },
+            { op: 'cylinder', axis: [0, 0, 1], radius: 0.5 }] }] },
+      },
+    },
+    {
+      name: 'Gyroid inside a sphere',
+      params: {
+        resolution: 120,
+        scene: { op: 'intersection', children: [
+          { op: 'gyroid', scale: 4 },
+          { op: 'sphere', center: [0, 0, 0], radius: 1.5 }] },
+        bounds: { min: [-1.6, -1.6, -1.6], max: [1.6, 1.6, 1.6] },
+      },
+    },
+    {
+      name: 'Torus blended with a cone',
+      params: {
+        resolution: 128, color_by: 'curvature',
+        scene: { op: 'blend', mode: 'union', p: 8, children: [
+          { op: 'torus', center: [0, 0, 0], major: 1, minor: 0.3, axis: [0, 1, 0] },
+          { op: 'cone', center: [0, -0.6, 0], axis: [0, 1, 0], radius: 0.6, height: 1.6 }] },
+      },
+    },
+  ],
+  curve: [
+    { name: 'B-spline tube', params: { kind: 'bspline', points: [[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1], [0, 1, 1], [0, 0, 1]], tube_radius: 0.05 } },
+    { name: 'Cubic Bézier by subdivision', params: { kind: 'bezier', points: [[0, 0, 0], [1, 2, 0], [3, 2, 0], [4, 0, 1]], method: 'subdivide', levels: 5 } },
+    { name: 'Hermite spline', params: { kind: 'hermite', points: [[0, 0, 0], [1, 1, 0], [2, 0, 0]], tangents: [[1, 2, 0], [1, 0, 0], [1, -2, 0]], tube_radius: 0.04 } },
+    { name: 'Degree-6 Bézier', params: { kind: 'bezier', points: [[0, 0, 0], [0.5, 1, 0.2], [1, -1, 0.4], [1.5, 1, 0.6], [2, -1, 0.8], [2.5, 1, 1], [3, 0, 1.2]], tube_radius: 0.03 } },
+  ],
+};
