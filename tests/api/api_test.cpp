@@ -10,6 +10,7 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
+#include <sqlite3.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -165,6 +166,56 @@ TEST(Api, UploadEveryFormatAndReadStatsBack) {
   ASSERT_EQ(r->status, 201) << r->body;
   EXPECT_EQ(body(r)["format"], "gltf");
   EXPECT_EQ(body(r)["stats"]["faces"], 4);
+}
+
+TEST(Api, MeshNamesAndTheMeshList) {
+  TestServer s("names");
+  const std::string obj = file_bytes(data_path("TinyTorus.obj"));
+  const std::string a = upload(*s.client, obj, "?name=..%2F..%2Fetc%2Ftorus.obj");
+  const std::string b = upload(*s.client, obj, "?name=%ff%fe.obj");  // not UTF-8
+  const std::string c = upload(*s.client, obj, "?name=" + std::string(300, 'x'));
+  const std::string d = upload(*s.client, obj);
+  EXPECT_EQ(body(s.client->Get(("/v1/meshes/" + a).c_str()))["name"], "torus.obj");  // never a path
+  EXPECT_EQ(body(s.client->Get(("/v1/meshes/" + b).c_str()))["name"], "\xEF\xBF\xBD\xEF\xBF\xBD.obj");
+  EXPECT_EQ(body(s.client->Get(("/v1/meshes/" + c).c_str()))["name"].get<std::string>().size(), 200u);
+  EXPECT_FALSE(body(s.client->Get(("/v1/meshes/" + d).c_str())).contains("name"));
+  // Newest first; uploads only unless source=all, which lists job results too.
+  const json job = submit(*s.client, {{"type", "convert"}, {"input", {{"mesh", a}}}}, "?wait=30");
+  ASSERT_EQ(job["status"], "succeeded");
+  std::vector<std::string> ids;
+  const json listed = body(s.client->Get("/v1/meshes"));
+  for (const auto& m : listed["meshes"]) ids.push_back(m["id"]);
+  EXPECT_EQ(ids, (std::vector<std::string>{d, c, b, a})) << listed.dump().substr(0, 300);
+  const json all = body(s.client->Get("/v1/meshes?source=all&limit=2"))["meshes"];
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0]["id"], job["result"]["mesh"]);
+  EXPECT_EQ(all[0]["job"], job["id"]);
+  EXPECT_EQ(s.client->Get("/v1/meshes?source=nope")->status, 400);
+  EXPECT_EQ(s.client->Get("/v1/meshes?limit=0")->status, 400);
+}
+
+TEST(Api, StoreOfSchemaOneIsMigrated) {
+  // A data directory written before meshes had names (schema 1) opens and keeps its meshes.
+  const std::string dir = fresh_dir("migrate");
+  std::string id, sha;
+  {
+    TestServer s("migrate-old", [&] { http::ServerOptions o; o.data_dir = dir; return o; }());
+    id = upload(*s.client, file_bytes(data_path("TinyTorus.obj")), "?name=t.obj");
+  }
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((fs::path(dir) / "facet.sqlite").c_str(), &db), SQLITE_OK);
+  const char* downgrade =
+      "CREATE TABLE m1 AS SELECT id, format, sha256, bytes, stats, created_at, source_job FROM meshes;"
+      "DROP TABLE meshes; ALTER TABLE m1 RENAME TO meshes; UPDATE meta SET value = '1' WHERE key = 'schema_version';";
+  ASSERT_EQ(sqlite3_exec(db, downgrade, nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  TestServer s("migrate-new", [&] { http::ServerOptions o; o.data_dir = dir; return o; }());
+  auto r = s.client->Get(("/v1/meshes/" + id).c_str());
+  ASSERT_EQ(r->status, 200);
+  EXPECT_FALSE(body(r).contains("name"));
+  EXPECT_EQ(s.client->Get(("/v1/meshes/" + id + "/file?format=obj").c_str())->status, 200);
+  const std::string again = upload(*s.client, file_bytes(data_path("TinyTorus.obj")), "?name=u.obj");
+  EXPECT_EQ(body(s.client->Get(("/v1/meshes/" + again).c_str()))["name"], "u.obj");
 }
 
 TEST(Api, AnalyzeConvertEventsResultChainAndList) {

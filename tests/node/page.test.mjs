@@ -102,11 +102,18 @@ async function chooseJob(page, type) {
 
 /** Clicks Run and waits until the job has ended; returns its final status. */
 async function runJob(page) {
+  const previous = await page.getAttribute('#progress-panel', 'data-job');
   await page.click('#run');
-  await page.waitForFunction(() => ['succeeded', 'failed', 'cancelled'].includes(document.querySelector('#progress-panel').dataset.status),
-    null, { timeout: 120000 });
+  await page.waitForFunction((prev) => {
+    const panel = document.querySelector('#progress-panel');
+    return panel.dataset.job !== prev && ['succeeded', 'failed', 'cancelled'].includes(panel.dataset.status);
+  }, previous, { timeout: 120000 });
   const status = await page.getAttribute('#progress-panel', 'data-status');
-  if (status === 'succeeded') await page.waitForFunction(() => document.querySelector('[data-stat="job-time"]'), null, { timeout: 30000 });
+  // The result is on screen once the stats name this job.
+  if (status === 'succeeded') {
+    await page.waitForFunction(() => document.querySelector('#share').value.endsWith(`#job=${document.querySelector('#progress-panel').dataset.job}`) &&
+      document.querySelector('[data-stat="job-time"]'), null, { timeout: 30000 });
+  }
   return status;
 }
 
@@ -196,6 +203,7 @@ test('upload the bunny, decimate to 10%, compare, download and share', async () 
   await page.evaluate(() => window.facet.viewer.setDisplay({ compare: 'off' }));
 
   // Downloads decode: the GLB passes the Khronos validator, the OBJ has the faces drawn.
+  // (They are of the 10% result, which is still shown.)
   const glb = await download(page, 'glb');
   const report = await validator.validateBytes(new Uint8Array(glb));
   assert.equal(report.issues.numErrors, 0, JSON.stringify(report.issues.messages.slice(0, 3)));
@@ -209,6 +217,21 @@ test('upload the bunny, decimate to 10%, compare, download and share', async () 
   await other.page.waitForSelector('[data-stat="job-time"]', { timeout: 30000 });
   assert.equal(await stat(other.page, 'triangles'), triangles);
   await other.close();
+
+  // The error-quadric ellipsoids come as a second node, with a switch of their own.
+  await page.click('#meshes button[aria-pressed="true"]');
+  await page.fill('[name="/params/target_ratio"]', '0.2');
+  await page.fill('[name="/params/quadric_ellipsoids"]', '25');
+  assert.equal(await runJob(page), 'succeeded');
+  assert.equal(await page.evaluate(() => window.facet.viewer.hasOverlays), true);
+  assert.equal(await page.isVisible('text=error ellipsoids'), true);
+
+  // Curvature colours from analyze are drawn as vertex colours.
+  await chooseJob(page, 'analyze');
+  await page.selectOption('[name="/params/color_by"]', 'mean');
+  assert.equal(await runJob(page), 'succeeded');
+  assert.equal(await page.evaluate(() => window.facet.viewer.hasVertexColors), true);
+  assert.equal(await page.isVisible('text=vertex colours'), true);
   await close();
 });
 
@@ -225,12 +248,33 @@ test('an implicit preset and subdivisions, adaptive with the view\'s camera', as
   assert.ok(await canvasVariance(page) > 50);
   await page.screenshot({ path: join(outDir, 'implicit.png') });
 
-  await upload(page, data('catmark_cube.obj'));
+  // A curve without a tube is a polyline.
+  await chooseJob(page, 'curve');
+  await page.selectOption('#preset', { label: 'Cubic Bézier by subdivision' });
+  assert.equal(await runJob(page), 'succeeded');
+  assert.ok(await stat(page, 'segments') > 30, 'line segments drawn');
+  assert.equal(await stat(page, 'triangles'), 0);
+
+  // Dropped on the upload area (a File made in the page, as a drag from the desktop gives).
+  const cube = readFileSync(data('catmark_cube.obj'), 'utf8');
+  await page.evaluate((text) => {
+    const dt = new DataTransfer();
+    dt.items.add(new File([text], 'catmark_cube.obj', { type: 'model/obj' }));
+    document.querySelector('#drop').dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
+  }, cube);
+  await page.waitForFunction(() => /catmark_cube\.obj: 8 vertices, 6 faces/.test(document.querySelector('#upload-status').textContent), null, { timeout: 30000 });
+  await page.waitForSelector('#meshes button[aria-pressed="true"]:has-text("catmark_cube.obj")');
   await chooseJob(page, 'subdivide');
   await page.selectOption('[name="/params/scheme"]', 'catmull_clark');
   await page.fill('[name="/params/levels"]', '2');
   assert.equal(await runJob(page), 'succeeded');
   assert.equal(await stat(page, 'triangles'), 6 * 16 * 2, 'a cube at level 2: 96 quads');
+
+  // A job that fails shows the server's reason.
+  await page.click('#meshes button[aria-pressed="true"]');
+  await page.selectOption('[name="/params/scheme"]', 'loop');
+  assert.equal(await runJob(page), 'failed');
+  assert.match(await page.textContent('#progress-message'), /failed: Loop subdivision needs a triangle mesh; face 0 has 4 corners/);
 
   // Adaptive: the camera comes from the viewer when the box is ticked.
   const upload2 = await page.$eval('#meshes button[aria-pressed="true"]', (b) => b.dataset.mesh);

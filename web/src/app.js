@@ -296,6 +296,7 @@ export class App {
     const msg = $('#progress-message');
     panel.hidden = false;
     panel.dataset.status = 'running';
+    panel.dataset.job = rec.id;
     msg.hidden = true;
     msg.textContent = '';
     $('#cancel').disabled = false;
@@ -427,7 +428,7 @@ export class App {
     if (s.segments) rows.push(['line segments', fmtNumber(s.segments), 'segments', s.segments]);
     rows.push(['file (GLB)', fmtBytes(shown.bytes), 'bytes', shown.bytes]);
     rows.push(['uncompressed', fmtBytes(s.rawBytes), 'raw-bytes', s.rawBytes]);
-    if (shown.bytes > 0 && s.rawBytes > 0) rows.push(['Draco ratio', `${(s.rawBytes / shown.bytes).toFixed(1)} : 1`, 'draco-ratio']);
+    if (shown.bytes > 0 && s.triangles > 0) rows.push(['Draco ratio', `${(s.rawBytes / shown.bytes).toFixed(1)} : 1`, 'draco-ratio']);
     if (shown.kind === 'job') rows.push(['job time', fmtTime(rec.seconds || 0), 'job-time', rec.seconds || 0]);
     info.append(dl(rows));
     if (shown.kind === 'job' && rec.error) {
