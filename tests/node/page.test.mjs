@@ -117,6 +117,8 @@ async function runJob(page) {
   return status;
 }
 
+const screenshot = (page, name) => page.screenshot({ path: join(outDir, name) });
+
 const stat = async (page, key) => Number(await page.getAttribute(`[data-stat="${key}"]`, 'data-value'));
 
 /** Variance of the canvas's grey levels, rendered now (a blank canvas gives ~0). */
@@ -194,12 +196,12 @@ test('upload the bunny, decimate to 10%, compare, download and share', async () 
   assert.ok(await stat(page, 'bytes') > 0);
   const variance = await canvasVariance(page);
   assert.ok(variance > 50, `the canvas is not blank (grey-level variance ${variance.toFixed(1)})`);
-  await page.screenshot({ path: join(outDir, 'decimate.png') });
+  await screenshot(page, 'decimate.png');
 
   // Before/after side by side, one camera: still drawn.
   await page.evaluate(() => window.facet.viewer.setDisplay({ compare: 'split' }));
   assert.ok(await canvasVariance(page) > 50);
-  await page.screenshot({ path: join(outDir, 'decimate-split.png') });
+  await screenshot(page, 'decimate-split.png');
   await page.evaluate(() => window.facet.viewer.setDisplay({ compare: 'off' }));
 
   // Downloads decode: the GLB passes the Khronos validator, the OBJ has the faces drawn.
@@ -246,7 +248,7 @@ test('an implicit preset and subdivisions, adaptive with the view\'s camera', as
   assert.ok(await stat(page, 'triangles') > 1000);
   assert.equal(await page.textContent('[data-stat="report-watertight"]'), 'yes');
   assert.ok(await canvasVariance(page) > 50);
-  await page.screenshot({ path: join(outDir, 'implicit.png') });
+  await screenshot(page, 'implicit.png');
 
   // A curve without a tube is a polyline.
   await chooseJob(page, 'curve');

@@ -484,7 +484,7 @@ export class App {
     this.colorsCtl = gui.add(d, 'vertexColors').name('vertex colours').onChange(() => this.viewer.applyDisplay());
     this.overlayCtl = gui.add(d, 'overlays').name('error ellipsoids').onChange(() => this.viewer.applyDisplay());
     this.compareCtl = gui.add(d, 'compare', { 'result only': 'off', 'toggle before/after': 'toggle', 'side by side': 'split' })
-      .name('compare').onChange(() => { this.viewer.applyDisplay(); this.updateViewerControls(); });
+      .name('compare').onChange(() => { this.viewer.applyDisplay(); this.viewer.frame(); this.updateViewerControls(); });
     this.showingCtl = gui.add(d, 'showing', { after: 'after', before: 'before' }).name('showing').onChange(() => this.viewer.applyDisplay());
     gui.add({ frame: () => this.viewer.frame() }, 'frame').name('frame the view (F)');
 

@@ -128,6 +128,7 @@ export class Viewer {
     this.renderer.domElement.remove();
   }
 
+  get split() { return this.hasBefore && this.display.compare === 'split'; }
   get hasContent() { return this.result.children.length > 0; }
   get hasBefore() { return this.before.children.length > 0; }
   get hasOverlays() {
@@ -171,8 +172,10 @@ export class Viewer {
 
   /** Display switches: {wireframe, flat, vertexColors, overlays, compare: off|toggle|split, showing: after|before}. */
   setDisplay(opts) {
+    const wasSplit = this.split;
     Object.assign(this.display, opts);
     this.applyDisplay();
+    if (this.split !== wasSplit) this.frame();
   }
 
   applyDisplay() {
@@ -205,7 +208,12 @@ export class Viewer {
     if (box.isEmpty()) { this.requestRender(); return; }
     const sphere = box.getBoundingSphere(new THREE.Sphere());
     const r = Math.max(sphere.radius, 1e-6);
-    const dist = r / Math.sin(THREE.MathUtils.degToRad(this.camera.fov) / 2) * 1.05;
+    // The narrower of the two fields of view (each half's, side by side) must hold the sphere.
+    const size = this.renderer.getSize(new THREE.Vector2());
+    const aspect = (this.split ? size.x / 2 : size.x) / size.y;
+    const vfov = THREE.MathUtils.degToRad(this.camera.fov);
+    const hfov = 2 * Math.atan(Math.tan(vfov / 2) * aspect);
+    const dist = r / Math.sin(Math.min(vfov, hfov) / 2) * 1.05;
     const dir = this.camera.position.clone().sub(this.controls.target);
     if (dir.lengthSq() < 1e-12) dir.set(0.6, 0.45, 1);
     dir.normalize();
@@ -296,8 +304,7 @@ export class Viewer {
   render() {
     const r = this.renderer;
     const size = r.getSize(new THREE.Vector2());
-    const split = this.hasBefore && this.display.compare === 'split';
-    if (!split) {
+    if (!this.split) {
       r.setScissorTest(false);
       r.setViewport(0, 0, size.x, size.y);
       this.camera.aspect = size.x / size.y;
