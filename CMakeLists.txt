@@ -53,6 +53,7 @@ add_library(facet_core STATIC
   core/curves/curves.cpp
   core/implicit/scene.cpp
   core/implicit/marching_cubes.cpp
+  core/levelset/level_set.cpp
 )
 find_package(OpenMP REQUIRED)
 target_link_libraries(facet_core PUBLIC Eigen3::Eigen PRIVATE OpenMP::OpenMP_CXX)

@@ -1,0 +1,567 @@
+#include "core/levelset/level_set.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "core/mesh/errors.h"
+
+namespace facet::levelset {
+
+namespace {
+
+inline int local_index(int i, int j, int k) { return ((k & 7) * kBlock + (j & 7)) * kBlock + (i & 7); }
+
+// Godunov's upwind |∇φ| from backward (a) and forward (b) differences on each axis, for a
+// front moving outward (φ decreasing, `outward`) or inward.
+inline double godunov(const double a[3], const double b[3], bool outward) {
+  double s = 0;
+  for (int d = 0; d < 3; ++d) {
+    const double x = outward ? std::max(a[d], 0.0) : std::min(a[d], 0.0);
+    const double y = outward ? std::min(b[d], 0.0) : std::max(b[d], 0.0);
+    s += std::max(x * x, y * y);
+  }
+  return std::sqrt(s);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- storage
+
+LevelSet::LevelSet(const implicit::Grid& grid, int band) : grid_(grid), band_(band) {
+  if (band != 0 && (band < 2 || band > kBlock))
+    throw InvalidInput("narrow_band must be 0 (dense) or 2.." + std::to_string(kBlock) + " voxels");
+  for (int d = 0; d < 3; ++d) nb_[d] = (grid.samples[d] + kBlock - 1) / kBlock;
+  table_.assign(std::size_t(nb_[0]) * nb_[1] * nb_[2], -1);
+  sign_.assign(table_.size(), 1);
+  background_ = band_ ? float(band_ * grid_.spacing) : 1e30f;
+  if (dense()) {
+    // Every block active, all outside until set.
+    blocks_.reserve(table_.size());
+    for (int bk = 0; bk < nb_[2]; ++bk)
+      for (int bj = 0; bj < nb_[1]; ++bj)
+        for (int bi = 0; bi < nb_[0]; ++bi) {
+          table_[block_index(bi, bj, bk)] = std::int32_t(blocks_.size());
+          blocks_.push_back({bi, bj, bk});
+        }
+    data_.assign(blocks_.size() * kBlockVoxels, float(grid_.spacing * (grid_.samples[0] + grid_.samples[1] + grid_.samples[2])));
+  }
+}
+
+std::size_t LevelSet::memory_bytes() const {
+  return (data_.capacity() + spare_.capacity()) * sizeof(float) + table_.capacity() * sizeof(std::int32_t) +
+         sign_.capacity() + blocks_.capacity() * sizeof(blocks_[0]);
+}
+
+float LevelSet::at(int i, int j, int k) const {
+  i = std::clamp(i, 0, grid_.samples[0] - 1);
+  j = std::clamp(j, 0, grid_.samples[1] - 1);
+  k = std::clamp(k, 0, grid_.samples[2] - 1);
+  const std::size_t b = block_index(i >> 3, j >> 3, k >> 3);
+  const std::int32_t slot = table_[b];
+  if (slot < 0) return sign_[b] * background_;
+  return data_[std::size_t(slot) * kBlockVoxels + local_index(i, j, k)];
+}
+
+double LevelSet::sample(const Vec3d& p) const {
+  const Vec3d q = (p - grid_.origin) / grid_.spacing;
+  int c[3];
+  double t[3];
+  for (int d = 0; d < 3; ++d) {
+    const double x = std::clamp(q[d], 0.0, double(grid_.samples[d] - 1));
+    c[d] = std::min(int(std::floor(x)), grid_.samples[d] - 2);
+    t[d] = x - c[d];
+  }
+  double v = 0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const int dx = corner & 1, dy = corner >> 1 & 1, dz = corner >> 2 & 1;
+    const double w = (dx ? t[0] : 1 - t[0]) * (dy ? t[1] : 1 - t[1]) * (dz ? t[2] : 1 - t[2]);
+    if (w != 0) v += w * at(c[0] + dx, c[1] + dy, c[2] + dz);
+  }
+  return v;
+}
+
+double LevelSet::sample_cubic(const Vec3d& p) const {
+  // Catmull–Rom in each axis: third order, far less smearing than trilinear over many steps.
+  const Vec3d q = (p - grid_.origin) / grid_.spacing;
+  int c[3];
+  double w[3][4];
+  for (int d = 0; d < 3; ++d) {
+    const double x = std::clamp(q[d], 0.0, double(grid_.samples[d] - 1));
+    c[d] = std::min(int(std::floor(x)), grid_.samples[d] - 2);
+    const double t = x - c[d], t2 = t * t, t3 = t2 * t;
+    w[d][0] = 0.5 * (-t3 + 2 * t2 - t);
+    w[d][1] = 0.5 * (3 * t3 - 5 * t2 + 2);
+    w[d][2] = 0.5 * (-3 * t3 + 4 * t2 + t);
+    w[d][3] = 0.5 * (t3 - t2);
+  }
+  double v = 0;
+  for (int z = 0; z < 4; ++z)
+    for (int y = 0; y < 4; ++y) {
+      const double wyz = w[1][y] * w[2][z];
+      for (int x = 0; x < 4; ++x) v += w[0][x] * wyz * at(c[0] + x - 1, c[1] + y - 1, c[2] + z - 1);
+    }
+  return v;
+}
+
+template <class F>
+void LevelSet::for_each_active(F&& f) const {
+  const long n = long(blocks_.size());
+#pragma omp parallel for schedule(static)
+  for (long s = 0; s < n; ++s) {
+    const auto [bi, bj, bk] = blocks_[std::size_t(s)];
+    for (int z = 0; z < kBlock; ++z)
+      for (int y = 0; y < kBlock; ++y)
+        for (int x = 0; x < kBlock; ++x)
+          f(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, std::size_t(s) * kBlockVoxels + (z * kBlock + y) * kBlock + x);
+  }
+}
+
+template <class F>
+double LevelSet::step(F&& update) {
+  spare_.resize(data_.size());
+  for_each_active([&](int i, int j, int k, std::size_t slot) { spare_[slot] = float(update(i, j, k, data_[slot])); });
+  std::swap(data_, spare_);
+  return front_motion();
+}
+
+double LevelSet::front_motion() const {
+  // How far the zero set moved in the last step: the largest change next to it.
+  const float near = float(1.5 * grid_.spacing);
+  float most = 0;
+  for (std::size_t q = 0; q < data_.size(); ++q)
+    if (std::abs(spare_[q]) < near) most = std::max(most, std::abs(data_[q] - spare_[q]));
+  return most;
+}
+
+void LevelSet::clamp_to_band() {
+  if (dense()) return;
+  for (float& v : data_) v = std::clamp(v, -background_, background_);
+}
+
+// ---------------------------------------------------------------- the band
+
+void LevelSet::rebuild_band(Progress& progress) {
+  const int iterations = 2 * (dense() ? 3 : band_) + 2;
+  if (dense()) {
+    reinit_iterations(iterations, &progress, false);
+    return;
+  }
+  const float h = float(grid_.spacing);
+  // Blocks the zero set passes through (a sample within one voxel of it)...
+  std::vector<char> zero(blocks_.size(), 0);
+  std::vector<std::int8_t> sign(blocks_.size(), 1);
+  const long n = long(blocks_.size());
+#pragma omp parallel for schedule(static)
+  for (long s = 0; s < n; ++s) {
+    const float* v = &data_[std::size_t(s) * kBlockVoxels];
+    float lo = background_;
+    double sum = 0;
+    for (int q = 0; q < kBlockVoxels; ++q) {
+      lo = std::min(lo, std::abs(v[q]));
+      sum += v[q];
+    }
+    zero[std::size_t(s)] = lo <= 1.01f * h;
+    sign[std::size_t(s)] = sum < 0 ? -1 : 1;
+  }
+  // ...and their 26 neighbours make the new band (it reaches ≥ 8 voxels past the zero set).
+  std::vector<char> want(table_.size(), 0);
+  for (std::size_t s = 0; s < blocks_.size(); ++s) {
+    if (!zero[s]) continue;
+    const auto [bi, bj, bk] = blocks_[s];
+    for (int dk = -1; dk <= 1; ++dk)
+      for (int dj = -1; dj <= 1; ++dj)
+        for (int di = -1; di <= 1; ++di) {
+          const int a = bi + di, b = bj + dj, c = bk + dk;
+          if (a < 0 || b < 0 || c < 0 || a >= nb_[0] || b >= nb_[1] || c >= nb_[2]) continue;
+          want[block_index(a, b, c)] = 1;
+        }
+  }
+  std::vector<std::array<int, 3>> blocks;
+  std::vector<float> data;
+  std::vector<std::int32_t> table(table_.size(), -1);
+  for (int bk = 0; bk < nb_[2]; ++bk)
+    for (int bj = 0; bj < nb_[1]; ++bj)
+      for (int bi = 0; bi < nb_[0]; ++bi) {
+        const std::size_t b = block_index(bi, bj, bk);
+        const std::int32_t old = table_[b];
+        if (old >= 0 && !want[b]) sign_[b] = sign[std::size_t(old)];  // dropped: keeps its side
+        if (!want[b]) continue;
+        table[b] = std::int32_t(blocks.size());
+        blocks.push_back({bi, bj, bk});
+        if (old >= 0) {
+          data.insert(data.end(), data_.begin() + std::ptrdiff_t(old) * kBlockVoxels,
+                      data_.begin() + std::ptrdiff_t(old + 1) * kBlockVoxels);
+        } else {
+          data.insert(data.end(), kBlockVoxels, sign_[b] * background_);  // new: distances come from reinit
+        }
+      }
+  blocks_ = std::move(blocks);
+  data_ = std::move(data);
+  table_ = std::move(table);
+  reinit_iterations(iterations, &progress, false);
+}
+
+// ---------------------------------------------------------------- sources
+
+void LevelSet::set_from(const implicit::Node& field, Progress& progress) {
+  const double h = grid_.spacing;
+  const double half_diagonal = 0.5 * (kBlock - 1) * h * std::sqrt(3.0);
+  if (!dense()) {
+    // Blocks that can hold the surface (all of them when the field is no distance bound).
+    const bool bound = field.is_distance_bound();
+    blocks_.clear();
+    std::fill(table_.begin(), table_.end(), -1);
+    for (int bk = 0; bk < nb_[2]; ++bk) {
+      progress.update("activate", double(bk) / nb_[2]);
+      for (int bj = 0; bj < nb_[1]; ++bj)
+        for (int bi = 0; bi < nb_[0]; ++bi) {
+          const std::size_t b = block_index(bi, bj, bk);
+          const Vec3d c = grid_.point(bi * kBlock, bj * kBlock, bk * kBlock) + Vec3d::Constant(0.5 * (kBlock - 1) * h);
+          const double v = field.value(c);
+          sign_[b] = v < 0 ? -1 : 1;
+          if (bound && std::abs(v) > half_diagonal + background_) continue;
+          table_[b] = std::int32_t(blocks_.size());
+          blocks_.push_back({bi, bj, bk});
+        }
+    }
+    data_.assign(blocks_.size() * kBlockVoxels, 0.f);
+  }
+  for_each_active([&](int i, int j, int k, std::size_t slot) { data_[slot] = float(field.value(grid_.point(i, j, k))); });
+  progress.update("sample", 1.0);
+  clamp_to_band();
+  rebuild_band(progress);
+}
+
+void LevelSet::csg(Csg op, const implicit::Node& field, Progress& progress) {
+  const double h = grid_.spacing;
+  if (!dense()) {
+    // The scene's surface may lie where the band is not: activate the blocks it crosses.
+    const double half_diagonal = 0.5 * (kBlock - 1) * h * std::sqrt(3.0);
+    const bool bound = field.is_distance_bound();
+    for (int bk = 0; bk < nb_[2]; ++bk)
+      for (int bj = 0; bj < nb_[1]; ++bj)
+        for (int bi = 0; bi < nb_[0]; ++bi) {
+          const std::size_t b = block_index(bi, bj, bk);
+          if (table_[b] >= 0) continue;
+          const Vec3d c = grid_.point(bi * kBlock, bj * kBlock, bk * kBlock) + Vec3d::Constant(0.5 * (kBlock - 1) * h);
+          const double f = field.value(c);
+          if (!bound || std::abs(f) <= half_diagonal + background_) {
+            table_[b] = std::int32_t(blocks_.size());
+            blocks_.push_back({bi, bj, bk});
+            data_.insert(data_.end(), kBlockVoxels, sign_[b] * background_);
+          } else {
+            // Wholly on one side of the scene's surface: the result's side follows.
+            const bool in_self = sign_[b] < 0, in_scene = f < 0;
+            const bool in = op == Csg::Union ? (in_self || in_scene) : op == Csg::Intersection ? (in_self && in_scene) : (in_self && !in_scene);
+            sign_[b] = in ? -1 : 1;
+          }
+        }
+  }
+  step([&](int i, int j, int k, float phi) {
+    const double f = field.value(grid_.point(i, j, k));
+    return op == Csg::Union ? std::min<double>(phi, f) : op == Csg::Intersection ? std::max<double>(phi, f) : std::max<double>(phi, -f);
+  });
+  progress.update("csg", 1.0);
+  clamp_to_band();
+  rebuild_band(progress);
+}
+
+// ---------------------------------------------------------------- reinitialisation
+
+void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcell) {
+  const double h = grid_.spacing;
+  reinit_phi0_ = data_;
+  const std::vector<float>& phi0 = reinit_phi0_;
+  // Russo–Smereka: samples next to the interface are pinned to their distance estimate
+  // D = φ₀ / |∇φ₀|, so the zero set stays where it is.
+  std::vector<float>& pinned = reinit_pinned_;
+  pinned.assign(data_.size(), std::numeric_limits<float>::quiet_NaN());
+  for_each_active([&](int i, int j, int k, std::size_t slot) {
+    const double p = phi0[slot];
+    const float nbr[6] = {at(i - 1, j, k), at(i + 1, j, k), at(i, j - 1, k), at(i, j + 1, k), at(i, j, k - 1), at(i, j, k + 1)};
+    if (!subcell && std::abs(p) < 2 * h) {
+      pinned[slot] = float(p);  // upkeep: the samples within two voxels of the zero set stay
+      return;
+    }
+    bool crossing = p == 0;
+    for (float q : nbr) crossing |= (q < 0) != (p < 0);
+    if (!crossing) return;
+    // Fourth-order central differences: second order ones bias D by O(h²κ²), which repeated
+    // reinitialisations (every band rebuild) would add up into a drift of the surface.
+    const float far[6] = {at(i - 2, j, k), at(i + 2, j, k), at(i, j - 2, k), at(i, j + 2, k), at(i, j, k - 2), at(i, j, k + 2)};
+    double g2 = 0;
+    for (int d = 0; d < 3; ++d) {
+      const double diff = (8.0 * (nbr[2 * d + 1] - nbr[2 * d]) - (far[2 * d + 1] - far[2 * d])) / 12.0;
+      g2 += diff * diff;
+    }
+    pinned[slot] = float(p * h / std::max(std::sqrt(g2), 1e-6 * h));
+  });
+  for (int it = 0; it < iterations; ++it) {
+    if (progress && it % 4 == 0) progress->check();
+    spare_.resize(data_.size());
+    for_each_active([&](int i, int j, int k, std::size_t slot) { spare_[slot] = float(reinit_update(i, j, k, slot)); });
+    std::swap(data_, spare_);
+    clamp_to_band();
+  }
+}
+
+double LevelSet::reinit_update(int i, int j, int k, std::size_t slot) const {
+  const double h = grid_.spacing;
+  const double dt = 0.45 * h;
+  const double c = data_[slot];
+  const double p0 = reinit_phi0_[slot];
+  const float pin = reinit_pinned_[slot];
+  if (!std::isnan(pin)) return c - (dt / h) * ((p0 < 0 ? -1 : 1) * std::abs(c) - pin);
+  const double a[3] = {(c - at(i - 1, j, k)) / h, (c - at(i, j - 1, k)) / h, (c - at(i, j, k - 1)) / h};
+  const double b[3] = {(at(i + 1, j, k) - c) / h, (at(i, j + 1, k) - c) / h, (at(i, j, k + 1) - c) / h};
+  const double s = p0 / std::sqrt(p0 * p0 + h * h);
+  return c - dt * s * (godunov(a, b, s > 0) - 1);
+}
+
+LevelSet::StepReport LevelSet::reinitialize(int iterations, Progress& progress) {
+  // In stretches of 10, each starting from the last one's φ: the first estimates of the
+  // distance next to the zero set come from a φ that may be far from a distance.
+  for (int done = 0; done < iterations; done += 10) reinit_iterations(std::min(10, iterations - done), &progress, true);
+  progress.update("reinitialize", 1.0);
+  return {0.45 * grid_.spacing, iterations};
+}
+
+// ---------------------------------------------------------------- motion
+
+namespace {
+// Runs `steps` steps of `one`, rebuilding the band whenever the front may have moved
+// half of what the band holds. `one` returns how far the front moved at most.
+template <class Step, class Rebuild>
+void run_steps(int steps, double budget, const char* stage, Progress& progress, Step&& one, Rebuild&& rebuild) {
+  double moved = 0;
+  for (int s = 0; s < steps; ++s) {
+    progress.update(stage, double(s) / steps);
+    moved += one();
+    if (moved >= budget) {
+      rebuild();
+      moved = 0;
+    }
+  }
+  rebuild();
+}
+}  // namespace
+
+LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
+  const double h = grid_.spacing;
+  if (distance == 0) return {};
+  const bool outward = distance > 0;
+  const int steps = int(std::ceil(std::abs(distance) / (0.45 * h)));
+  const double dt = std::abs(distance) / steps;  // speed 1: CFL dt ≤ 0.45 h
+  const double budget = dense() ? 1e30 : 0.5 * (band_ - 1) * h;
+  run_steps(steps, budget, outward ? "dilate" : "erode", progress, [&] {
+    const double moved = step([&](int i, int j, int k, float phi) {
+      const double c = phi;
+      const double a[3] = {(c - at(i - 1, j, k)) / h, (c - at(i, j - 1, k)) / h, (c - at(i, j, k - 1)) / h};
+      const double b[3] = {(at(i + 1, j, k) - c) / h, (at(i, j + 1, k) - c) / h, (at(i, j, k + 1) - c) / h};
+      return outward ? c - dt * godunov(a, b, true) : c + dt * godunov(a, b, false);
+    });
+    clamp_to_band();
+    return moved;
+  }, [&] { rebuild_band(progress); });
+  return {dt, steps};
+}
+
+LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, Progress& progress) {
+  const double h = grid_.spacing;
+  if (time <= 0) return {};
+  const double ramp = (dense() ? 3 : band_) * h;  // speed −φ_target / ramp, clamped to [−1, 1]
+  const int steps = int(std::ceil(time / (0.45 * h)));
+  const double dt = time / steps;
+  const double budget = dense() ? 1e30 : 0.5 * (band_ - 1) * h;
+  run_steps(steps, budget, "morph", progress, [&] {
+    const double moved = step([&](int i, int j, int k, float phi) {
+      const double f = -std::clamp(target.value(grid_.point(i, j, k)) / ramp, -1.0, 1.0);
+      if (f == 0) return double(phi);
+      const double c = phi;
+      const double a[3] = {(c - at(i - 1, j, k)) / h, (c - at(i, j - 1, k)) / h, (c - at(i, j, k - 1)) / h};
+      const double b[3] = {(at(i + 1, j, k) - c) / h, (at(i, j + 1, k) - c) / h, (at(i, j, k + 1) - c) / h};
+      return c - dt * (f > 0 ? f * godunov(a, b, true) : f * godunov(a, b, false));
+    });
+    clamp_to_band();
+    return moved;
+  }, [&] { rebuild_band(progress); });
+  return {dt, steps};
+}
+
+LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progress& progress) {
+  const double h = grid_.spacing;
+  const double max_dt = 0.9 * h * h / 6;
+  double dt = max_dt;
+  if (steps <= 0) {
+    if (time <= 0) return {};
+    steps = int(std::ceil(time / max_dt));
+    dt = time / steps;
+  }
+  const double budget = dense() ? 1e30 : 0.5 * (band_ - 1) * h;
+  run_steps(steps, budget, "smooth", progress, [&] {
+    const double moved = step([&](int i, int j, int k, float phi) {
+      const double c = phi;
+      const double xm = at(i - 1, j, k), xp = at(i + 1, j, k), ym = at(i, j - 1, k), yp = at(i, j + 1, k);
+      const double zm = at(i, j, k - 1), zp = at(i, j, k + 1);
+      const double px = (xp - xm) / (2 * h), py = (yp - ym) / (2 * h), pz = (zp - zm) / (2 * h);
+      const double pxx = (xp - 2 * c + xm) / (h * h), pyy = (yp - 2 * c + ym) / (h * h), pzz = (zp - 2 * c + zm) / (h * h);
+      const double pxy = (at(i + 1, j + 1, k) - at(i + 1, j - 1, k) - at(i - 1, j + 1, k) + at(i - 1, j - 1, k)) / (4 * h * h);
+      const double pxz = (at(i + 1, j, k + 1) - at(i + 1, j, k - 1) - at(i - 1, j, k + 1) + at(i - 1, j, k - 1)) / (4 * h * h);
+      const double pyz = (at(i, j + 1, k + 1) - at(i, j + 1, k - 1) - at(i, j - 1, k + 1) + at(i, j - 1, k - 1)) / (4 * h * h);
+      const double g2 = px * px + py * py + pz * pz;
+      if (g2 < 1e-12) return c;
+      // κ|∇φ| with κ = ∇·(∇φ/|∇φ|), the sum of the principal curvatures.
+      const double num = pxx * (py * py + pz * pz) + pyy * (px * px + pz * pz) + pzz * (px * px + py * py) -
+                         2 * (px * py * pxy + px * pz * pxz + py * pz * pyz);
+      return c + dt * num / g2;
+    });
+    clamp_to_band();
+    return moved;
+  }, [&] { rebuild_band(progress); });
+  return {dt, steps};
+}
+
+LevelSet::StepReport LevelSet::advect(const std::function<Vec3d(const Vec3d&)>& velocity, double max_speed, double time,
+                                      Progress& progress) {
+  const double h = grid_.spacing;
+  if (time <= 0 || max_speed <= 0) return {};
+  // CFL 1 with the fastest speed where the band is (the field's bound elsewhere, dense).
+  double fastest = max_speed;
+  if (!dense()) {
+    fastest = 0;
+    for (const auto& b : blocks_)
+      for (int c = 0; c < 8; ++c)
+        fastest = std::max(fastest, velocity(grid_.point((b[0] + (c & 1)) * kBlock, (b[1] + (c >> 1 & 1)) * kBlock,
+                                                         (b[2] + (c >> 2 & 1)) * kBlock)).norm());
+    fastest = std::min(std::max(fastest, 1e-12), max_speed);
+  }
+  const int steps = int(std::ceil(time * fastest / h));
+  const double dt = time / steps;
+  const double budget = dense() ? 1e30 : 0.5 * (band_ - 1) * h;
+  run_steps(steps, budget, "advect", progress, [&] {
+    spare_.resize(data_.size());
+    for_each_active([&](int i, int j, int k, std::size_t slot) {
+      const Vec3d x = grid_.point(i, j, k);
+      const Vec3d mid = x - 0.5 * dt * velocity(x);
+      spare_[slot] = float(sample_cubic(x - dt * velocity(mid)));
+    });
+    std::swap(data_, spare_);
+    const double moved = front_motion();
+    clamp_to_band();
+    return moved;
+  }, [&] { rebuild_band(progress); });
+  return {dt, steps};
+}
+
+// ---------------------------------------------------------------- measures and output
+
+double LevelSet::volume() const {
+  const double h = grid_.spacing;
+  const double cell = h * h * h;
+  double inside = 0;
+  std::vector<double> per(blocks_.size(), 0);
+  const long n = long(blocks_.size());
+#pragma omp parallel for schedule(static)
+  for (long s = 0; s < n; ++s) {
+    const auto [bi, bj, bk] = blocks_[std::size_t(s)];
+    double sum = 0;
+    for (int z = 0; z < kBlock; ++z)
+      for (int y = 0; y < kBlock; ++y)
+        for (int x = 0; x < kBlock; ++x) {
+          const int i = bi * kBlock + x, j = bj * kBlock + y, k = bk * kBlock + z;
+          if (i >= grid_.samples[0] || j >= grid_.samples[1] || k >= grid_.samples[2]) continue;
+          sum += std::clamp(0.5 - data_[std::size_t(s) * kBlockVoxels + (z * kBlock + y) * kBlock + x] / h, 0.0, 1.0);
+        }
+    per[std::size_t(s)] = sum;
+  }
+  for (double v : per) inside += v;
+  for (int bk = 0; bk < nb_[2]; ++bk)
+    for (int bj = 0; bj < nb_[1]; ++bj)
+      for (int bi = 0; bi < nb_[0]; ++bi) {
+        const std::size_t b = block_index(bi, bj, bk);
+        if (table_[b] >= 0 || sign_[b] > 0) continue;
+        const auto count = [&](int bc, int d) { return std::min(kBlock, grid_.samples[d] - bc * kBlock); };
+        inside += double(count(bi, 0)) * count(bj, 1) * count(bk, 2);
+      }
+  return inside * cell;
+}
+
+double LevelSet::gradient_error() const {
+  const double h = grid_.spacing;
+  const double near = (dense() ? 3 : band_ - 1) * h;
+  double sum = 0;
+  std::uint64_t count = 0;
+  const long n = long(blocks_.size());
+#pragma omp parallel for schedule(static) reduction(+ : sum, count)
+  for (long s = 0; s < n; ++s) {
+    const auto [bi, bj, bk] = blocks_[std::size_t(s)];
+    for (int z = 0; z < kBlock; ++z)
+      for (int y = 0; y < kBlock; ++y)
+        for (int x = 0; x < kBlock; ++x) {
+          const int i = bi * kBlock + x, j = bj * kBlock + y, k = bk * kBlock + z;
+          if (i < 1 || j < 1 || k < 1 || i >= grid_.samples[0] - 1 || j >= grid_.samples[1] - 1 || k >= grid_.samples[2] - 1) continue;
+          if (std::abs(data_[std::size_t(s) * kBlockVoxels + (z * kBlock + y) * kBlock + x]) >= near) continue;
+          const double gx = (at(i + 1, j, k) - at(i - 1, j, k)) / (2 * h);
+          const double gy = (at(i, j + 1, k) - at(i, j - 1, k)) / (2 * h);
+          const double gz = (at(i, j, k + 1) - at(i, j, k - 1)) / (2 * h);
+          sum += std::abs(std::sqrt(gx * gx + gy * gy + gz * gz) - 1);
+          ++count;
+        }
+  }
+  return count ? sum / double(count) : 0;
+}
+
+// The level set as a scene node, so the implicit module's marching cubes (with its block
+// skipping: φ is a clamped distance) meshes it.
+class LevelSetField final : public implicit::Node {
+ public:
+  explicit LevelSetField(const LevelSet& ls) : ls_(ls) {}
+  double value(const Vec3d& p) const override { return ls_.sample(p); }
+  bool is_distance_bound() const override { return true; }
+  std::optional<BoundingBox> bounds() const override {
+    const auto& g = ls_.grid();
+    return BoundingBox{g.origin, g.point(g.samples[0] - 1, g.samples[1] - 1, g.samples[2] - 1)};
+  }
+  std::string kind() const override { return "levelset"; }
+
+ private:
+  const LevelSet& ls_;
+};
+
+Mesh LevelSet::extract(Progress& progress, implicit::ExtractStats* stats) const {
+  return implicit::marching_cubes(LevelSetField(*this), grid_, 0.0, grid_.spacing, progress, stats);
+}
+
+// ---------------------------------------------------------------- velocity fields
+
+Velocity constant_velocity(const Vec3d& v) {
+  return {[v](const Vec3d&) { return v; }, v.norm()};
+}
+
+Velocity rotation_velocity(const Vec3d& center, const Vec3d& axis, double degrees_per_time, const BoundingBox& domain) {
+  if (!(axis.norm() > 0)) throw InvalidInput("rotation: the axis must not be zero");
+  const Vec3d w = axis.normalized() * (degrees_per_time * std::numbers::pi / 180);
+  double reach = 0;
+  for (int c = 0; c < 8; ++c) {
+    const Vec3d p((c & 1) ? domain.max.x() : domain.min.x(), (c & 2) ? domain.max.y() : domain.min.y(),
+                  (c & 4) ? domain.max.z() : domain.min.z());
+    reach = std::max(reach, (p - center).norm());
+  }
+  return {[w, center](const Vec3d& p) { return Vec3d(w.cross(p - center)); }, w.norm() * reach};
+}
+
+Velocity swirl_velocity(const Vec3d& center, const Vec3d& axis, double strength, double radius) {
+  if (!(axis.norm() > 0) || !(radius > 0)) throw InvalidInput("swirl: needs a non-zero axis and a radius > 0");
+  const Vec3d a = axis.normalized();
+  // max of r·exp(−r²/R²) is R/√(2e).
+  return {[=](const Vec3d& p) {
+            const Vec3d d = p - center;
+            const Vec3d radial = d - a * a.dot(d);
+            const double r2 = radial.squaredNorm();
+            return Vec3d(strength * std::exp(-r2 / (radius * radius)) * a.cross(radial));
+          },
+          std::abs(strength) * radius / std::sqrt(2 * std::numbers::e)};
+}
+
+}  // namespace facet::levelset

@@ -1,0 +1,140 @@
+#pragma once
+// Level sets: a signed distance φ sampled on a regular grid (inside negative), stored in
+// blocks of 8³ samples. In narrow-band mode only the blocks within `band` voxels of the zero
+// set hold values (the rest keep just their sign), so memory and work follow the surface's
+// area; in dense mode every block is active. The operations are the classic PDEs of Osher
+// and Fedkiw's book, each with its stability bound:
+//
+//   φ_t + F|∇φ| = 0        dilate (F = 1), erode (F = −1), morph (F from the target's φ):
+//                          Godunov upwind differences, Δt = 0.45 h / max|F| (CFL)
+//   φ_t = κ|∇φ|            mean curvature flow, κ = ∇·(∇φ/|∇φ|): central differences,
+//                          Δt = 0.9 h²/6 (the parabolic bound in 3-D); a sphere follows
+//                          r(t)² = r₀² − 4t
+//   φ_t + v·∇φ = 0         advection: semi-Lagrangian, a midpoint (RK2) backtrace and
+//                          tricubic interpolation, Δt = h / max|v| over the band
+//   φ_t + S(φ₀)(|∇φ|−1)=0  reinitialisation, Godunov upwind with Russo and Smereka's subcell
+//                          fix next to the interface so the zero set does not move;
+//                          Δt = 0.45 h
+//
+// In narrow-band mode the band follows the front: after each stretch of motion short enough
+// to stay inside it, blocks near the zero set (and their neighbours) are activated, blocks
+// far from it dropped, and φ reinitialised away from the zero set so it stays a distance
+// (the samples within two voxels of it keep their values, so upkeep never moves the surface).
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/implicit/marching_cubes.h"
+#include "core/implicit/scene.h"
+#include "core/mesh/mesh.h"
+#include "core/mesh/progress.h"
+
+namespace facet::levelset {
+
+constexpr int kBlock = 8;  //!< samples per block side
+constexpr int kBlockVoxels = kBlock * kBlock * kBlock;
+
+class LevelSet {
+ public:
+  //! An empty level set (everything outside) over `grid`; `band` is the half-width of the
+  //! narrow band in voxels (≥ 2), or 0 for a dense grid.
+  LevelSet(const implicit::Grid& grid, int band);
+
+  const implicit::Grid& grid() const { return grid_; }
+  double spacing() const { return grid_.spacing; }
+  bool dense() const { return band_ == 0; }
+  int band() const { return band_; }
+  //! |φ| beyond the band (narrow band: band·h; dense: unbounded).
+  float background() const { return background_; }
+
+  //! φ at sample (i, j, k); indices outside the grid are clamped (zero-gradient walls).
+  float at(int i, int j, int k) const;
+  //! φ at a point, trilinear between samples.
+  double sample(const Vec3d& p) const;
+  //! φ at a point, tricubic (Catmull–Rom) between samples.
+  double sample_cubic(const Vec3d& p) const;
+
+  std::size_t active_blocks() const { return blocks_.size(); }
+  std::size_t total_blocks() const { return table_.size(); }
+  std::size_t active_voxels() const { return blocks_.size() * kBlockVoxels; }
+  std::size_t memory_bytes() const;
+
+  //! Sets φ from `field` (a scene): samples the blocks that can hold its surface, then
+  //! reinitialises so φ is a distance near the zero set.
+  void set_from(const implicit::Node& field, Progress& progress);
+
+  //! Moves the surface along its normal by `distance` (> 0 outward, < 0 inward).
+  struct StepReport {
+    double dt = 0;
+    int steps = 0;
+  };
+  StepReport offset(double distance, Progress& progress);
+  //! Mean curvature flow for `steps` steps, or for `time` when steps is 0.
+  StepReport mean_curvature_flow(int steps, double time, Progress& progress);
+  //! Advection by `velocity(p)` (model units per unit time) for `time`; `max_speed` bounds |v|.
+  StepReport advect(const std::function<Vec3d(const Vec3d&)>& velocity, double max_speed, double time, Progress& progress);
+  //! Moves the surface toward the zero set of `target` (speed −φ_target, clamped to the band).
+  StepReport morph(const implicit::Node& target, double time, Progress& progress);
+  //! Reinitialisation: `iterations` pseudo-time steps of Δt = 0.45 h.
+  StepReport reinitialize(int iterations, Progress& progress);
+  //! CSG with a scene: φ = min(φ, f), max(φ, f) or max(φ, −f), then reinitialised.
+  enum class Csg { Union, Intersection, Difference };
+  void csg(Csg op, const implicit::Node& field, Progress& progress);
+
+  //! Volume inside (a one-voxel smeared Heaviside), model units³.
+  double volume() const;
+  //! Mean |‖∇φ‖ − 1| over the samples within band − 1 voxels of the zero set.
+  double gradient_error() const;
+
+  //! The zero level set by marching cubes (normals from φ's gradient).
+  Mesh extract(Progress& progress, implicit::ExtractStats* stats = nullptr) const;
+
+ private:
+  friend class LevelSetField;
+  std::size_t block_index(int bi, int bj, int bk) const {
+    return (std::size_t(bk) * nb_[1] + bj) * nb_[0] + bi;
+  }
+  //! Runs f(i, j, k, slot) for every active sample, blocks in parallel.
+  template <class F> void for_each_active(F&& f) const;
+  //! One explicit step computed from the current values into the spare buffer, then
+  //! swapped; returns how far the zero set moved at most.
+  template <class F> double step(F&& update);
+  double front_motion() const;
+  double reinit_update(int i, int j, int k, std::size_t slot) const;
+  //! Narrow band: activates blocks near the zero set and their neighbours, drops the rest,
+  //! and reinitialises. Dense: reinitialises only.
+  void rebuild_band(Progress& progress);
+  //! Pseudo-time steps of the reinitialisation PDE. With `subcell`, the samples next to the
+  //! zero set move to their Russo–Smereka distance estimate; without, those within two voxels
+  //! keep their values
+  //! (the band's upkeep between motion steps, which must not move the surface at all).
+  void reinit_iterations(int iterations, Progress* progress, bool subcell);
+  void clamp_to_band();
+
+  implicit::Grid grid_;
+  int band_;
+  float background_;
+  std::array<int, 3> nb_{};                    // blocks per axis
+  std::vector<std::int32_t> table_;            // block → slot in blocks_, or −1
+  std::vector<std::int8_t> sign_;              // inactive block: −1 inside, +1 outside
+  std::vector<std::array<int, 3>> blocks_;     // active blocks' coordinates
+  std::vector<float> data_, spare_;            // active blocks' samples, kBlockVoxels each
+  std::vector<float> reinit_phi0_, reinit_pinned_;  // φ₀ and the subcell-fix distances of a reinitialisation
+};
+
+//! Named velocity fields for the advect operation.
+struct Velocity {
+  std::function<Vec3d(const Vec3d&)> field;
+  double max_speed = 0;
+};
+Velocity constant_velocity(const Vec3d& v);
+//! Rigid rotation about `axis` through `center`, `degrees_per_time` degrees per unit time.
+Velocity rotation_velocity(const Vec3d& center, const Vec3d& axis, double degrees_per_time, const BoundingBox& domain);
+//! A vortex about `axis` through `center`: speed strength·r·exp(−r²/radius²) (a test field
+//! that shears shapes, as in the level-set literature's swirl tests).
+Velocity swirl_velocity(const Vec3d& center, const Vec3d& axis, double strength, double radius);
+
+}  // namespace facet::levelset

@@ -1,0 +1,211 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "core/analysis/analyze.h"
+#include "core/levelset/level_set.h"
+#include "core/mesh/errors.h"
+
+namespace facet::levelset {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+implicit::Grid cube_grid(double half, int resolution) {
+  return implicit::make_grid(BoundingBox{Vec3d::Constant(-half), Vec3d::Constant(half)}, resolution);
+}
+
+LevelSet from(const implicit::NodePtr& node, const implicit::Grid& g, int band = 3) {
+  LevelSet ls(g, band);
+  Progress p;
+  ls.set_from(*node, p);
+  return ls;
+}
+
+AnalysisReport report_of(const Mesh& m) {
+  Progress p;
+  return analyze(m, {}, p).report;
+}
+
+Mesh mesh_of(const LevelSet& ls) {
+  Progress p;
+  return ls.extract(p);
+}
+
+// Mean and spread of the zero set's distance from c (its vertices).
+std::pair<double, double> radius_of(const LevelSet& ls, const Vec3d& c = Vec3d::Zero()) {
+  const Mesh m = mesh_of(ls);
+  double sum = 0, lo = 1e30, hi = 0;
+  for (const auto& p : m.positions) {
+    const double r = (p.cast<double>() - c).norm();
+    sum += r;
+    lo = std::min(lo, r);
+    hi = std::max(hi, r);
+  }
+  return {sum / double(m.positions.size()), hi - lo};
+}
+
+Vec3d centroid_of(const LevelSet& ls) {
+  const Mesh m = mesh_of(ls);
+  Vec3d c = Vec3d::Zero();
+  for (const auto& p : m.positions) c += p.cast<double>();
+  return c / double(m.positions.size());
+}
+
+TEST(LevelSet, SphereIsADistanceWithItsVolume) {
+  const auto g = cube_grid(1, 64);
+  for (int band : {0, 3}) {
+    const LevelSet ls = from(implicit::sphere(Vec3d::Zero(), 0.5), g, band);
+    EXPECT_LT(ls.gradient_error(), 0.02) << band;
+    EXPECT_NEAR(ls.volume(), 4.0 / 3 * kPi * 0.125, 0.01 * 4.0 / 3 * kPi * 0.125) << band;
+    const auto [r, spread] = radius_of(ls);
+    EXPECT_NEAR(r, 0.5, 0.1 * g.spacing) << band;
+    const AnalysisReport rep = report_of(mesh_of(ls));
+    EXPECT_TRUE(rep.closed && rep.manifold);
+    EXPECT_EQ(rep.genus.value_or(-1), 0);
+  }
+  // The narrow band holds a fraction of the blocks.
+  const LevelSet narrow = from(implicit::sphere(Vec3d::Zero(), 0.5), g, 3);
+  EXPECT_LT(narrow.active_blocks(), narrow.total_blocks() / 2);
+}
+
+TEST(LevelSet, DilateAndErodeMoveASphereByTheDistance) {
+  const auto g = cube_grid(1, 64);
+  const double h = g.spacing;
+  for (int band : {0, 3}) {
+    LevelSet a = from(implicit::sphere(Vec3d::Zero(), 0.5), g, band);
+    Progress p;
+    const auto rep = a.offset(0.2, p);
+    EXPECT_LE(rep.dt, 0.45 * h + 1e-12);
+    EXPECT_NEAR(radius_of(a).first, 0.7, 0.5 * h) << band;
+    LevelSet b = from(implicit::sphere(Vec3d::Zero(), 0.5), g, band);
+    b.offset(-0.2, p);
+    EXPECT_NEAR(radius_of(b).first, 0.3, 0.5 * h) << band;
+    EXPECT_LT(b.gradient_error(), 0.05) << band;
+  }
+}
+
+TEST(LevelSet, NarrowBandAndDenseAgreeWithinAVoxel) {
+  const auto g = cube_grid(1, 48);
+  const auto scene = implicit::csg_union({implicit::sphere(Vec3d(-0.3, 0, 0), 0.4), implicit::box(Vec3d(0, -0.3, -0.3), Vec3d(0.6, 0.3, 0.3))});
+  LevelSet dense = from(scene, g, 0), narrow = from(scene, g, 3);
+  Progress p;
+  dense.offset(0.1, p);
+  narrow.offset(0.1, p);
+  dense.mean_curvature_flow(20, 0, p);
+  narrow.mean_curvature_flow(20, 0, p);
+  double worst = 0;
+  for (const auto& v : mesh_of(narrow).positions) worst = std::max(worst, std::abs(dense.sample(v.cast<double>())));
+  EXPECT_LT(worst, g.spacing);
+  EXPECT_NEAR(narrow.volume(), dense.volume(), 0.01 * dense.volume());
+}
+
+TEST(LevelSet, MeanCurvatureFlowShrinksASphereAtTheAnalyticRate) {
+  const auto g = cube_grid(0.7, 64);
+  LevelSet ls = from(implicit::sphere(Vec3d::Zero(), 0.5), g, 3);
+  Progress p;
+  const double t = 0.02;  // r² = r0² − 4t
+  const auto rep = ls.mean_curvature_flow(0, t, p);
+  EXPECT_LE(rep.dt, 0.9 * g.spacing * g.spacing / 6 + 1e-15);
+  EXPECT_NEAR(radius_of(ls).first, std::sqrt(0.25 - 4 * t), 0.02 * std::sqrt(0.25 - 4 * t));
+}
+
+// A sphere with bumps: (|p| − r) plus a small high-frequency term.
+class Noisy final : public implicit::Node {
+ public:
+  double value(const Vec3d& p) const override {
+    return p.norm() - 0.5 + 0.02 * std::sin(23 * p.x()) * std::sin(19 * p.y()) * std::sin(21 * p.z());
+  }
+  std::string kind() const override { return "noisy"; }
+};
+
+TEST(LevelSet, MeanCurvatureFlowSmoothsANoisySphere) {
+  const auto g = cube_grid(0.8, 64);
+  LevelSet ls = from(std::make_shared<Noisy>(), g, 3);
+  const double spread0 = radius_of(ls).second;
+  Progress p;
+  ls.mean_curvature_flow(0, 0.002, p);
+  EXPECT_LT(radius_of(ls).second, 0.5 * spread0);
+}
+
+TEST(LevelSet, RigidRotationByAFullTurnReturnsTheShape) {
+  const auto g = cube_grid(1, 64);
+  const Vec3d c0(0.45, 0, 0);
+  LevelSet ls = from(implicit::sphere(c0, 0.3), g, 3);
+  const double v0 = ls.volume();
+  Progress p;
+  const Velocity v = rotation_velocity(Vec3d::Zero(), Vec3d(0, 0, 1), 360, BoundingBox{Vec3d::Constant(-1), Vec3d::Constant(1)});
+  ls.advect(v.field, v.max_speed, 1.0, p);
+  EXPECT_LT(std::abs(ls.volume() - v0) / v0, 0.02);
+  EXPECT_LT((centroid_of(ls) - c0).norm(), g.spacing);
+  EXPECT_NEAR(radius_of(ls, c0).first, 0.3, g.spacing);
+}
+
+TEST(LevelSet, ReinitializationRestoresADistanceWithoutMovingTheZeroSet) {
+  // φ = (|p| − r)·(1 + 2(x + 1)²): the same zero set, a gradient far from 1.
+  class Distorted final : public implicit::Node {
+   public:
+    double value(const Vec3d& p) const override { return (p.norm() - 0.5) * (1 + 2 * (p.x() + 1) * (p.x() + 1)); }
+    std::string kind() const override { return "distorted"; }
+  };
+  const auto g = cube_grid(1, 64);
+  LevelSet ls(g, 4);
+  Progress p;
+  ls.set_from(Distorted(), p);
+  ls.reinitialize(30, p);
+  EXPECT_LT(ls.gradient_error(), 0.05);
+  EXPECT_NEAR(radius_of(ls).first, 0.5, 0.1 * g.spacing);
+}
+
+TEST(LevelSet, MorphingASphereIntoATorusEndsWithItsGenus) {
+  const auto g = cube_grid(1.2, 64);
+  LevelSet ls = from(implicit::sphere(Vec3d::Zero(), 0.6), g, 3);
+  const auto torus = implicit::torus(Vec3d::Zero(), 0.7, 0.25, Vec3d(0, 0, 1));
+  Progress p;
+  ls.morph(*torus, 2.0, p);
+  const AnalysisReport rep = report_of(mesh_of(ls));
+  EXPECT_TRUE(rep.closed);
+  EXPECT_EQ(rep.genus.value_or(-1), 1);
+  EXPECT_NEAR(ls.volume(), 2 * kPi * kPi * 0.7 * 0.25 * 0.25, 0.05 * 2 * kPi * kPi * 0.7 * 0.0625);
+}
+
+TEST(LevelSet, ClosingFillsASmallHoleAndOpeningCutsAThinBridge) {
+  const auto g = cube_grid(1, 64);
+  const double h = g.spacing;
+  Progress p;
+  // A slab with a thin hole through it (genus 1): closing by more than the hole's radius fills it.
+  auto slab = implicit::csg_difference({implicit::box(Vec3d(-0.7, -0.7, -0.2), Vec3d(0.7, 0.7, 0.2)),
+                                        implicit::cylinder(Vec3d::Zero(), Vec3d(0, 0, 1), 2.5 * h, 0)});
+  LevelSet a = from(slab, g, 3);
+  EXPECT_EQ(report_of(mesh_of(a)).genus.value_or(-1), 1);
+  a.offset(4 * h, p);
+  a.offset(-4 * h, p);
+  EXPECT_EQ(report_of(mesh_of(a)).genus.value_or(-1), 0);
+  // Two balls joined by a thin rod: opening by more than its radius splits them.
+  auto dumbbell = implicit::csg_union({implicit::sphere(Vec3d(-0.5, 0, 0), 0.3), implicit::sphere(Vec3d(0.5, 0, 0), 0.3),
+                                       implicit::cylinder(Vec3d::Zero(), Vec3d(1, 0, 0), 2 * h, 1.0)});
+  LevelSet b = from(dumbbell, g, 3);
+  EXPECT_EQ(report_of(mesh_of(b)).shells, 1u);
+  b.offset(-4 * h, p);
+  b.offset(4 * h, p);
+  EXPECT_EQ(report_of(mesh_of(b)).shells, 2u);
+}
+
+TEST(LevelSet, CsgWithASceneAndCancellation) {
+  const auto g = cube_grid(1, 48);
+  LevelSet ls = from(implicit::sphere(Vec3d(-0.4, 0, 0), 0.3), g, 3);
+  Progress p;
+  ls.csg(LevelSet::Csg::Union, *implicit::sphere(Vec3d(0.5, 0, 0), 0.3), p);
+  EXPECT_EQ(report_of(mesh_of(ls)).shells, 2u);
+  EXPECT_NEAR(ls.volume(), 2 * 4.0 / 3 * kPi * 0.027, 0.02 * 2 * 4.0 / 3 * kPi * 0.027);
+  ls.csg(LevelSet::Csg::Difference, *implicit::sphere(Vec3d(0.5, 0, 0), 0.3), p);
+  EXPECT_EQ(report_of(mesh_of(ls)).shells, 1u);
+  Progress cancelled;
+  cancelled.cancel();
+  EXPECT_THROW(ls.offset(0.3, cancelled), Cancelled);
+  EXPECT_THROW(LevelSet(g, 1), InvalidInput);
+}
+
+}  // namespace
+}  // namespace facet::levelset
