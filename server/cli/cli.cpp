@@ -45,6 +45,8 @@ const char* kUsage =
     "  facet curve   SPEC.json OUT                Bézier, Hermite or B-spline (SPEC: the curve job's params)\n"
     "  facet implicit SCENE.json OUT [--resolution N]\n"
     "                                             mesh an implicit scene (CSG, blends) by marching cubes\n"
+    "  facet levelset SPEC.json OUT [--resolution N]\n"
+    "                                             level-set operations on a scene's distance grid\n"
     "  facet job-types [--json]                   list job types and their parameter schemas\n"
     "  facet version\n"
     "\n"
@@ -327,6 +329,16 @@ int cmd_implicit(Args a) {
   return execute(doc, a.positional[0], std::filesystem::path(a.positional[0]).parent_path(), a, false);
 }
 
+// `facet levelset SPEC.json OUT`: the file holds the levelset job's params or the whole job.
+int cmd_levelset(Args a) {
+  if (a.positional.size() != 2) throw UsageError("levelset needs SPEC.json and OUT");
+  json doc = read_spec(a.positional[0], "levelset");
+  if (a.params.contains("levels")) throw UsageError("levelset takes --resolution, not --levels");
+  if (a.params.contains("resolution")) doc["params"]["resolution"] = a.params["resolution"];
+  a.out = a.positional[1];
+  return execute(doc, a.positional[0], std::filesystem::path(a.positional[0]).parent_path(), a, false);
+}
+
 int cmd_job_types(const Args& a) {
   const auto& types = jobs::JobRegistry::builtin().types();
   if (a.json) {
@@ -371,6 +383,7 @@ int main(int argc, char** argv) {
     if (cmd == "subdivide") return cmd_subdivide(a);
     if (cmd == "curve") return cmd_curve(a);
     if (cmd == "implicit") return cmd_implicit(a);
+    if (cmd == "levelset") return cmd_levelset(a);
     if (cmd == "job-types") return cmd_job_types(a);
     throw UsageError("unknown command '" + cmd + "' (try facet --help)");
   } catch (const Cancelled&) {

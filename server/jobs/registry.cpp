@@ -19,6 +19,7 @@ const JobRegistry& JobRegistry::builtin() {
     register_subdivide_job(r);
     register_curve_job(r);
     register_implicit_job(r);
+    register_levelset_job(r);
     return r;
   }();
   return registry;

@@ -99,5 +99,6 @@ void register_decimate_job(JobRegistry& registry);
 void register_subdivide_job(JobRegistry& registry);
 void register_curve_job(JobRegistry& registry);
 void register_implicit_job(JobRegistry& registry);
+void register_levelset_job(JobRegistry& registry);
 
 }  // namespace facet::jobs

@@ -16,6 +16,7 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <set>
 #include <thread>
 
@@ -330,6 +331,33 @@ TEST(Api, ImplicitJob) {
   expect_problem(s.client->Post("/v1/jobs", json{{"type", "implicit"}, {"params", {{"scene", scene}, {"resolution", 4000}}}}.dump(), "application/json"),
                  422, "grid of");
   expect_problem(s.client->Post("/v1/jobs", json{{"type", "implicit"}, {"params", json::object()}}.dump(), "application/json"), 400, "/params/scene");
+}
+
+TEST(Api, LevelsetJob) {
+  TestServer s("levelset");
+  const json source = {{"op", "sphere"}, {"radius", 0.5}};
+  const json ops = json::array({{{"op", "dilate"}, {"distance", 0.2}}, {{"op", "smooth"}, {"iterations", 5}}, {{"op", "reinitialize"}}});
+  json done = submit(*s.client, {{"type", "levelset"}, {"params", {{"source", source}, {"resolution", 64}, {"operations", ops}}}}, "?wait=60");
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  const json& rep = done["result"]["report"];
+  EXPECT_EQ(rep["watertight"], true);
+  ASSERT_EQ(rep["operations"].size(), 4u);  // the source, then each operation
+  EXPECT_EQ(rep["operations"][1]["op"], "dilate");
+  EXPECT_NEAR(rep["operations"][1]["volume"].get<double>(), 4.0 / 3 * std::numbers::pi * 0.343, 0.03 * 4.0 / 3 * std::numbers::pi * 0.343);
+  EXPECT_LT(rep["gradient_error"].get<double>(), 0.05);
+  const Mesh out = io::read_mesh(s.client->Get(("/v1/jobs/" + done["id"].get<std::string>() + "/result").c_str())->body, io::Format::Glb, "l.glb");
+  EXPECT_EQ(out.num_faces(), rep["triangles"].get<std::size_t>());
+  // Errors name the bad operation or field before the job is queued.
+  auto bad = s.client->Post("/v1/jobs", json{{"type", "levelset"}, {"params", {{"source", source}, {"operations", {{{"op", "melt"}}}}}}}.dump(), "application/json");
+  expect_problem(bad, 400, "unknown operation 'melt'");
+  EXPECT_EQ(body(bad)["errors"][0]["pointer"], "/params/operations/0/op");
+  bad = s.client->Post("/v1/jobs", json{{"type", "levelset"}, {"params", {{"source", source}, {"operations", {{{"op", "dilate"}, {"distance", -1}}}}}}}.dump(), "application/json");
+  EXPECT_EQ(body(bad)["errors"][0]["pointer"], "/params/operations/0/distance");
+  bad = s.client->Post("/v1/jobs", json{{"type", "levelset"}, {"params", {{"source", source}, {"operations", {{{"op", "morph"}, {"time", 1}, {"target", {{"op", "cube"}}}}}}}}}.dump(), "application/json");
+  EXPECT_EQ(body(bad)["errors"][0]["pointer"], "/params/operations/0/target/op");
+  expect_problem(s.client->Post("/v1/jobs", json{{"type", "levelset"}, {"params", json::object()}}.dump(), "application/json"), 400, "/params/source");
+  expect_problem(s.client->Post("/v1/jobs", json{{"type", "levelset"}, {"params", {{"source", source}, {"resolution", 2000}}}}.dump(), "application/json"),
+                 422, "grid of");
 }
 
 TEST(Api, CancelQueuedAndRunningJobs) {

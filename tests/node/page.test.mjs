@@ -250,6 +250,13 @@ test('an implicit preset and subdivisions, adaptive with the view\'s camera', as
   assert.ok(await canvasVariance(page) > 50);
   await screenshot(page, 'implicit.png');
 
+  // A level-set preset: the closing fills the slab's hole.
+  await chooseJob(page, 'levelset');
+  await page.selectOption('#preset', { label: 'Close the hole in a drilled slab' });
+  assert.equal(await runJob(page), 'succeeded');
+  assert.equal(await stat(page, 'report-genus'), 0);
+  assert.ok(await stat(page, 'triangles') > 1000);
+
   // A curve without a tube is a polyline.
   await chooseJob(page, 'curve');
   await page.selectOption('#preset', { label: 'Cubic Bézier by subdivision' });

@@ -248,6 +248,25 @@ TEST(Cli, ImplicitScenesIntoWatertightGlb) {
   EXPECT_FALSE(std::filesystem::exists(output_path("i.glb")));
 }
 
+TEST(Cli, LevelsetOperationsOnASceneGrid) {
+  // A slab with a thin hole: closing fills it; the report has one entry per operation.
+  const std::string spec = write_temp("levelset.json", R"({"source": {"op": "difference", "children": [
+      {"op": "box", "min": [-0.7, -0.7, -0.2], "max": [0.7, 0.7, 0.2]},
+      {"op": "cylinder", "axis": [0, 0, 1], "radius": 0.05}]},
+    "operations": [{"op": "close", "distance": 0.12}, {"op": "reinitialize", "iterations": 10}]})");
+  CliRun r = run("levelset " + spec + " " + output_path("levelset_closed.glb") + " --resolution 64 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json rep = json::parse(r.out)["result"]["report"];
+  EXPECT_EQ(rep["genus"], 0);
+  EXPECT_EQ(rep["watertight"], true);
+  EXPECT_EQ(rep["operations"].size(), 3u);
+  EXPECT_LT(rep["active_blocks"].get<int>(), rep["total_blocks"].get<int>());
+  expect_bad(run("levelset " + write_temp("bad_levelset.json", R"({"source": {"op": "sphere", "radius": 1}, "operations": [{"op": "advect", "time": 1}]})") +
+                 " " + output_path("l.glb")),
+             "/params/operations/0/velocity: is required");
+  EXPECT_FALSE(std::filesystem::exists(output_path("l.glb")));
+}
+
 TEST(Cli, UsageAndJobErrors) {
   expect_bad(run("frobnicate"), "unknown command");
   expect_bad(run("info"), "info needs");

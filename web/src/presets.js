@@ -48,6 +48,40 @@ export const PRESETS = {
       },
     },
   ],
+  levelset: [
+    {
+      name: 'Close the hole in a drilled slab',
+      params: {
+        resolution: 96,
+        source: { op: 'difference', children: [
+          { op: 'box', min: [-0.7, -0.7, -0.2], max: [0.7, 0.7, 0.2] },
+          { op: 'cylinder', axis: [0, 0, 1], radius: 0.05 }] },
+        operations: [{ op: 'close', distance: 0.12 }],
+      },
+    },
+    {
+      name: 'Morph a sphere into a torus',
+      params: {
+        resolution: 96,
+        source: { op: 'sphere', center: [0, 0, 0], radius: 0.6 },
+        bounds: { min: [-1.2, -1.2, -1.2], max: [1.2, 1.2, 1.2] },
+        operations: [{ op: 'morph', time: 2, target: { op: 'torus', center: [0, 0, 0], major: 0.7, minor: 0.25, axis: [0, 0, 1] } }],
+      },
+    },
+    {
+      name: 'Dilate, smooth and swirl a CSG shape',
+      params: {
+        resolution: 96,
+        source: { op: 'union', children: [
+          { op: 'box', min: [-0.5, -0.15, -0.15], max: [0.5, 0.15, 0.15] },
+          { op: 'sphere', center: [0.5, 0, 0], radius: 0.25 }] },
+        bounds: { min: [-1, -1, -1], max: [1, 1, 1] },
+        operations: [{ op: 'dilate', distance: 0.05 }, { op: 'smooth', iterations: 40 },
+          { op: 'advect', time: 0.5, velocity: { swirl: { center: [0, 0, 0], axis: [0, 0, 1], strength: 4, radius: 0.6 } } },
+          { op: 'reinitialize', iterations: 20 }],
+      },
+    },
+  ],
   curve: [
     { name: 'B-spline tube', params: { kind: 'bspline', points: [[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1], [0, 1, 1], [0, 0, 1]], tube_radius: 0.05 } },
     { name: 'Cubic Bézier by subdivision', params: { kind: 'bezier', points: [[0, 0, 0], [1, 2, 0], [3, 2, 0], [4, 0, 1]], method: 'subdivide', levels: 5 } },

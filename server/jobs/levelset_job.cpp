@@ -1,0 +1,280 @@
+// The `levelset` job: a signed distance grid from a scene, a list of level-set operations
+// (core/levelset/), and its zero level set as a mesh.
+
+#include <chrono>
+#include <cmath>
+
+#include "core/analysis/topology.h"
+#include "core/levelset/level_set.h"
+#include "core/mesh/halfedge_mesh.h"
+#include "server/jobs/registry.h"
+#include "server/jobs/scene_json.h"
+
+namespace facet::jobs {
+
+namespace {
+
+using levelset::LevelSet;
+
+[[noreturn]] void bad(const std::string& pointer, const std::string& message) {
+  throw ParamErrors(std::vector<ParamError>{{pointer, message}});
+}
+
+const char* const kOps = "dilate, erode, open, close, smooth, advect, morph, reinitialize, union, intersection, difference";
+
+json levelset_schema() {
+  return params_schema(
+      "levelset",
+      "A signed distance grid of a scene (narrow band or dense), changed by level-set operations in turn (offsets, morphology, mean curvature flow, advection, morphing, reinitialisation, CSG), meshed at its zero level set.",
+      {{"source", {{"type", "object"}, {"description", "The scene whose signed distance starts the grid (required; a scene tree as in the implicit job). Signed distances to an input mesh are not supported yet."}}},
+       {"bounds", object_param("The grid's box; default: the source's box padded by 15% and by the operations' outward motion.",
+                               {{"min", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}}},
+                                {"max", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}}}})},
+       {"resolution", int_param(128, 8, 2048, "Voxels along the longest side of the bounds (cubic voxels).")},
+       {"voxel_size", optional_number_param(0, 1e30, "Voxel size in model units; overrides resolution.", true)},
+       {"narrow_band", int_param(3, 0, 8, "Half-width of the narrow band in voxels (2..8), or 0 for a dense grid.")},
+       {"operations", {{"type", "array"}, {"items", {{"type", "object"}}}, {"default", json::array()},
+                       {"description", std::string("Applied in order; each {\"op\": ...}: ") + kOps +
+                                           ". dilate/erode/open/close {distance}; smooth {iterations | time}; advect {velocity: {constant: [x,y,z]} | {rotation: {center, axis, degrees_per_time}} | {swirl: {center, axis, strength, radius}}, time}; morph {target: scene, time}; reinitialize {iterations}; union/intersection/difference {scene}."}}}});
+}
+
+// One operation, parsed and checked.
+struct Op {
+  std::string op;
+  double distance = 0, time = 0;
+  int iterations = 0;
+  implicit::NodePtr scene;  // morph target, CSG operand
+  json velocity;            // advect
+};
+
+double positive(const json& o, const char* key, const std::string& at, bool required = true, double def = 0) {
+  if (!o.contains(key)) {
+    if (required) bad(at + "/" + key, "is required");
+    return def;
+  }
+  if (!o[key].is_number() || !std::isfinite(o[key].get<double>()) || !(o[key].get<double>() > 0))
+    bad(at + "/" + key, "must be a number > 0");
+  return o[key].get<double>();
+}
+
+Vec3d vec3_at(const json& o, const char* key, const std::string& at, const Vec3d& def) {
+  if (!o.contains(key)) return def;
+  const json& v = o[key];
+  if (!v.is_array() || v.size() != 3 || !std::all_of(v.begin(), v.end(), [](const json& x) { return x.is_number() && std::isfinite(x.get<double>()); }))
+    bad(at + "/" + key, "must be [x, y, z] (finite numbers)");
+  return vec3_of(v);
+}
+
+levelset::Velocity velocity_of(const json& v, const std::string& at, const BoundingBox& domain) {
+  if (!v.is_object() || v.size() != 1) bad(at, "must be {constant: [x,y,z]}, {rotation: {...}} or {swirl: {...}}");
+  const std::string kind = v.begin().key();
+  const json& p = v.begin().value();
+  const std::string here = at + "/" + kind;
+  if (kind == "constant") {
+    const json wrap = {{"v", p}};
+    return levelset::constant_velocity(vec3_at(wrap, "v", here, Vec3d::Zero()));
+  }
+  if (!p.is_object()) bad(here, "must be an object");
+  if (kind == "rotation")
+    return levelset::rotation_velocity(vec3_at(p, "center", here, Vec3d::Zero()), vec3_at(p, "axis", here, Vec3d(0, 0, 1)),
+                                       p.contains("degrees_per_time") && p["degrees_per_time"].is_number() ? p["degrees_per_time"].get<double>() : 360,
+                                       domain);
+  if (kind == "swirl")
+    return levelset::swirl_velocity(vec3_at(p, "center", here, Vec3d::Zero()), vec3_at(p, "axis", here, Vec3d(0, 0, 1)),
+                                    p.contains("strength") && p["strength"].is_number() ? p["strength"].get<double>() : 1,
+                                    positive(p, "radius", here, false, 0.5));
+  bad(at, "unknown velocity '" + kind + "': constant, rotation or swirl");
+}
+
+std::vector<Op> parse_ops(const json& list, const std::string& base) {
+  std::vector<Op> ops;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string at = base + "/" + std::to_string(i);
+    const json& o = list[i];
+    if (!o.contains("op") || !o["op"].is_string()) bad(at + "/op", std::string("is required: one of ") + kOps);
+    Op op;
+    op.op = o["op"];
+    if (op.op == "dilate" || op.op == "erode" || op.op == "open" || op.op == "close") {
+      op.distance = positive(o, "distance", at);
+    } else if (op.op == "smooth") {
+      if (o.contains("iterations")) {
+        if (!o["iterations"].is_number_integer() || o["iterations"].get<long long>() < 1 || o["iterations"].get<long long>() > 100000)
+          bad(at + "/iterations", "must be an integer in 1..100000");
+        op.iterations = o["iterations"].get<int>();
+      } else {
+        op.time = positive(o, "time", at);
+      }
+    } else if (op.op == "advect") {
+      op.time = positive(o, "time", at);
+      if (!o.contains("velocity")) bad(at + "/velocity", "is required");
+      op.velocity = o["velocity"];
+      velocity_of(op.velocity, at + "/velocity", BoundingBox{Vec3d::Zero(), Vec3d::Ones()});  // checks it
+    } else if (op.op == "morph") {
+      op.time = positive(o, "time", at);
+      if (!o.contains("target")) bad(at + "/target", "is required (a scene)");
+      op.scene = parse_scene(o["target"], at + "/target");
+    } else if (op.op == "reinitialize") {
+      op.iterations = 20;
+      if (o.contains("iterations")) {
+        if (!o["iterations"].is_number_integer() || o["iterations"].get<long long>() < 1 || o["iterations"].get<long long>() > 10000)
+          bad(at + "/iterations", "must be an integer in 1..10000");
+        op.iterations = o["iterations"].get<int>();
+      }
+    } else if (op.op == "union" || op.op == "intersection" || op.op == "difference") {
+      if (!o.contains("scene")) bad(at + "/scene", "is required");
+      op.scene = parse_scene(o["scene"], at + "/scene");
+    } else {
+      bad(at + "/op", "unknown operation '" + op.op + "': one of " + kOps);
+    }
+    ops.push_back(std::move(op));
+  }
+  return ops;
+}
+
+struct Setup {
+  implicit::NodePtr source;
+  std::vector<Op> ops;
+  implicit::Grid grid;
+};
+
+// Everything a job needs before it runs; ParamErrors (pointers under /params) otherwise.
+Setup setup(const json& p) {
+  if (!p.contains("source"))
+    bad("/params/source", "is required: a scene (signed distances to an input mesh are not supported yet)");
+  Setup s;
+  s.source = parse_scene(p["source"], "/params/source");
+  s.ops = parse_ops(p.value("operations", json::array()), "/params/operations");
+  BoundingBox box;
+  if (p.contains("bounds")) {
+    if (!p["bounds"].contains("min") || !p["bounds"].contains("max")) bad("/params/bounds", "needs min and max");
+    box = bounds_of(p["bounds"]);
+    for (int i = 0; i < 3; ++i)
+      if (!(box.max[i] > box.min[i])) bad("/params/bounds/max/" + std::to_string(i), "must exceed min");
+  } else {
+    const auto own = s.source->bounds();
+    if (!own) bad("/params/bounds", "the source is unbounded (a plane, a gyroid, ...): give bounds");
+    double grow = 0;
+    for (const Op& op : s.ops)
+      if (op.op == "dilate" || op.op == "close") grow += op.distance;
+    box = *own;
+    const double pad = 0.15 * (box.max - box.min).maxCoeff() + grow;
+    box.min -= Vec3d::Constant(pad);
+    box.max += Vec3d::Constant(pad);
+  }
+  int resolution = p.value("resolution", 128);
+  if (p.contains("voxel_size")) {
+    const double n = std::ceil((box.max - box.min).maxCoeff() / p["voxel_size"].get<double>());
+    if (!(n >= 8 && n <= 2048)) bad("/params/voxel_size", "gives " + std::to_string(n) + " voxels along the longest side; it must be 8..2048");
+    resolution = int(n);
+  }
+  s.grid = implicit::make_grid(box, resolution);
+  const int band = p.value("narrow_band", 3);
+  if (band == 1) bad("/params/narrow_band", "must be 0 (dense) or 2..8");
+  return s;
+}
+
+std::vector<ParamError> check_levelset(const json& p) {
+  try {
+    setup(p);
+  } catch (ParamErrors& e) {
+    for (auto& err : e.errors)
+      if (err.pointer.rfind("/params", 0) == 0) err.pointer = err.pointer.substr(7);  // the registry adds it
+    return e.errors;
+  }
+  return {};
+}
+
+JobSize levelset_size(const json&, const json& p) { return {0, setup(p).grid.cells()}; }
+
+// Progress of operation `index` of `count` as a share of the whole job.
+class Share final : public Progress {
+ public:
+  Share(Progress& outer, std::size_t index, std::size_t count) : outer_(outer), index_(index), count_(count) {}
+
+ protected:
+  void on_update(std::string_view stage, double f) override { outer_.update(stage, (double(index_) + f) / double(count_)); }
+
+ private:
+  Progress& outer_;
+  std::size_t index_, count_;
+};
+
+JobResult run_levelset(const Mesh*, const json& params, Progress& progress) {
+  Setup s = setup(params);
+  LevelSet ls(s.grid, params["narrow_band"].get<int>());
+  const std::size_t parts = s.ops.size() + 2;
+  json steps = json::array();
+  auto timed = [&](const std::string& name, std::size_t index, auto&& body) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Share share(progress, index, parts);
+    const LevelSet::StepReport r = body(share);
+    json entry = {{"op", name}, {"dt", r.dt}, {"steps", r.steps}, {"volume", ls.volume()}, {"gradient_error", ls.gradient_error()},
+                  {"active_voxels", ls.active_voxels()},
+                  {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+    steps.push_back(std::move(entry));
+  };
+  timed("source", 0, [&](Progress& p) {
+    ls.set_from(*s.source, p);
+    return LevelSet::StepReport{};
+  });
+  const BoundingBox domain{s.grid.origin, s.grid.point(s.grid.samples[0] - 1, s.grid.samples[1] - 1, s.grid.samples[2] - 1)};
+  for (std::size_t i = 0; i < s.ops.size(); ++i) {
+    const Op& op = s.ops[i];
+    timed(op.op, i + 1, [&](Progress& p) -> LevelSet::StepReport {
+      if (op.op == "dilate") return ls.offset(op.distance, p);
+      if (op.op == "erode") return ls.offset(-op.distance, p);
+      if (op.op == "open" || op.op == "close") {
+        const double sign = op.op == "close" ? 1 : -1;
+        LevelSet::StepReport r = ls.offset(sign * op.distance, p);
+        r.steps += ls.offset(-sign * op.distance, p).steps;
+        return r;
+      }
+      if (op.op == "smooth") return ls.mean_curvature_flow(op.iterations, op.time, p);
+      if (op.op == "advect") {
+        const levelset::Velocity v = velocity_of(op.velocity, "/params/operations/" + std::to_string(i) + "/velocity", domain);
+        return ls.advect(v.field, v.max_speed, op.time, p);
+      }
+      if (op.op == "morph") return ls.morph(*op.scene, op.time, p);
+      if (op.op == "reinitialize") return ls.reinitialize(op.iterations, p);
+      ls.csg(op.op == "union" ? LevelSet::Csg::Union : op.op == "intersection" ? LevelSet::Csg::Intersection : LevelSet::Csg::Difference,
+             *op.scene, p);
+      return {};
+    });
+  }
+  Share last(progress, parts - 1, parts);
+  implicit::ExtractStats st;
+  Mesh mesh = ls.extract(last, &st);
+  if (mesh.num_faces() == 0) throw Unprocessable("the level set is empty after the operations (nothing to mesh): check the source, bounds and distances");
+  progress.update("check", 1.0);
+  RepairReport rr;
+  const HalfedgeMesh hm = HalfedgeMesh::build(mesh, &rr);
+  const TopologyReport topo = topology(hm);
+  JobResult out;
+  out.report = {{"grid", {{"samples", s.grid.samples}, {"spacing", s.grid.spacing}, {"cells", s.grid.cells()},
+                          {"origin", {s.grid.origin.x(), s.grid.origin.y(), s.grid.origin.z()}}}},
+                {"narrow_band", ls.band()},
+                {"active_blocks", ls.active_blocks()},
+                {"total_blocks", ls.total_blocks()},
+                {"memory_bytes", ls.memory_bytes()},
+                {"operations", steps},
+                {"volume", ls.volume()},
+                {"gradient_error", ls.gradient_error()},
+                {"triangles", mesh.num_faces()},
+                {"vertices", mesh.num_vertices()},
+                {"watertight", rr.manifold_input() && topo.closed},
+                {"shells", topo.shells},
+                {"genus", topo.genus}};
+  out.mesh = std::move(mesh);
+  return out;
+}
+
+}  // namespace
+
+void register_levelset_job(JobRegistry& registry) {
+  JobType t{"levelset", "Level sets: offsets, morphology, curvature flow, advection, morphing", levelset_schema(), false, run_levelset,
+            check_levelset};
+  t.size = levelset_size;
+  registry.add(std::move(t));
+}
+
+}  // namespace facet::jobs
