@@ -20,9 +20,7 @@ json implicit_schema() {
       "implicit",
       "Meshes an implicit scene (primitives, transforms, CSG, super-elliptic blends; inside is negative) with marching cubes: watertight where the surface stays inside the bounds, with normals from the field's gradient.",
       {{"scene", {{"type", "object"}, {"description", "The scene tree (required): nodes {\"op\": sphere|box|torus|cylinder|cone|plane|quadric|gyroid|union|intersection|difference|blend|transform, ...}."}}},
-       {"bounds", object_param("The box to mesh; default: the scene's own box padded by 5%.",
-                               {{"min", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}}},
-                                {"max", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}}}})},
+       {"bounds", bounds_param("The box to mesh; default: the scene's own box padded by 5%.")},
        {"resolution", int_param(128, 2, 8192, "Grid cells along the longest side of the bounds (cubic cells).")},
        {"isovalue", number_param(0, -1e30, 1e30, "The level meshed: the surface f = isovalue.")},
        {"gradient_step", number_param(0, 0, 1e30, "Step of the central differences for gradients and curvature, model units; 0: a tenth of the grid spacing.")},
@@ -33,14 +31,7 @@ json implicit_schema() {
 implicit::Grid job_grid(const implicit::Node& scene, const json& p) {
   BoundingBox box;
   if (p.contains("bounds")) {
-    if (!p["bounds"].contains("min") || !p["bounds"].contains("max"))
-      throw ParamErrors(std::vector<ParamError>{{"/params/bounds", "needs min and max"}});
-    box = bounds_of(p["bounds"]);
-    const json& mn = p["bounds"]["min"];
-    const json& mx = p["bounds"]["max"];
-    for (int i = 0; i < 3; ++i)
-      if (!(mx[i].get<double>() > mn[i].get<double>()))
-        throw ParamErrors(std::vector<ParamError>{{"/params/bounds/max/" + std::to_string(i), "must exceed min"}});
+    box = bounds_of(p);
   } else {
     box = scene_bounds(scene, "/params/bounds");
   }

@@ -27,9 +27,7 @@ json levelset_schema() {
       "levelset",
       "A signed distance grid of a scene (narrow band or dense), changed by level-set operations in turn (offsets, morphology, mean curvature flow, advection, morphing, reinitialisation, CSG), meshed at its zero level set.",
       {{"source", {{"type", "object"}, {"description", "The scene whose signed distance starts the grid (required; a scene tree as in the implicit job). Signed distances to an input mesh are not supported yet."}}},
-       {"bounds", object_param("The grid's box; default: the source's box padded by 15% and by the operations' outward motion.",
-                               {{"min", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}}},
-                                {"max", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}}}})},
+       {"bounds", bounds_param("The grid's box; default: the source's box padded by 15% and by the operations' outward motion.")},
        {"resolution", int_param(128, 8, 2048, "Voxels along the longest side of the bounds (cubic voxels).")},
        {"voxel_size", optional_number_param(0, 1e30, "Voxel size in model units; overrides resolution.", true)},
        {"narrow_band", int_param(3, 0, 8, "Half-width of the narrow band in voxels (2..8), or 0 for a dense grid.")},
@@ -146,10 +144,7 @@ Setup setup(const json& p) {
   s.ops = parse_ops(p.value("operations", json::array()), "/params/operations");
   BoundingBox box;
   if (p.contains("bounds")) {
-    if (!p["bounds"].contains("min") || !p["bounds"].contains("max")) bad("/params/bounds", "needs min and max");
-    box = bounds_of(p["bounds"]);
-    for (int i = 0; i < 3; ++i)
-      if (!(box.max[i] > box.min[i])) bad("/params/bounds/max/" + std::to_string(i), "must exceed min");
+    box = bounds_of(p);
   } else {
     const auto own = s.source->bounds();
     if (!own) bad("/params/bounds", "the source is unbounded (a plane, a gyroid, ...): give bounds");

@@ -201,11 +201,20 @@ BoundingBox scene_bounds(const implicit::Node& scene, const std::string& pointer
   return out;
 }
 
-BoundingBox bounds_of(const json& bounds) {
-  BoundingBox b;
-  b.add(Fields::vec3_at(bounds["min"], "/params/bounds/min"));
-  b.add(Fields::vec3_at(bounds["max"], "/params/bounds/max"));
-  return b;
+json bounds_param(const std::string& description) {
+  const json point = {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}};
+  return object_param(description, {{"min", point}, {"max", point}});
+}
+
+BoundingBox bounds_of(const json& params) {
+  const json& bounds = params["bounds"];
+  if (!bounds.contains("min") || !bounds.contains("max"))
+    throw ParamErrors(std::vector<ParamError>{{"/params/bounds", "needs min and max"}});
+  const Vec3d lo = Fields::vec3_at(bounds["min"], "/params/bounds/min");
+  const Vec3d hi = Fields::vec3_at(bounds["max"], "/params/bounds/max");
+  for (int i = 0; i < 3; ++i)
+    if (!(hi[i] > lo[i])) throw ParamErrors(std::vector<ParamError>{{"/params/bounds/max/" + std::to_string(i), "must exceed min"}});
+  return BoundingBox{lo, hi};
 }
 
 }  // namespace facet::jobs

@@ -17,7 +17,10 @@ implicit::NodePtr parse_scene(const json& node, const std::string& pointer);
 //! `pointer` when the scene is unbounded.
 BoundingBox scene_bounds(const implicit::Node& scene, const std::string& pointer);
 
-//! A {min, max} box parameter.
-BoundingBox bounds_of(const json& bounds);
+//! The schema of a `bounds` parameter: {min: [x,y,z], max: [x,y,z]}.
+json bounds_param(const std::string& description);
+//! The params' `bounds` ({min, max}, max above min on every axis); ParamErrors at
+//! /params/bounds otherwise.
+BoundingBox bounds_of(const json& params);
 
 }  // namespace facet::jobs
