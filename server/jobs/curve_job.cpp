@@ -28,17 +28,17 @@ json curve_schema() {
 
 std::vector<ParamError> check_curve(const json& p) {
   std::vector<ParamError> e;
-  if (!p.contains("points")) e.push_back({"/points", "is required"});
+  if (!p.contains("points")) e.push_back({"/params/points", "is required"});
   const std::string kind = p.value("kind", "bezier");
   if (kind == "hermite") {
-    if (!p.contains("tangents")) e.push_back({"/tangents", "is required by kind hermite"});
+    if (!p.contains("tangents")) e.push_back({"/params/tangents", "is required by kind hermite"});
     else if (p.contains("points") && p["tangents"].size() != p["points"].size())
-      e.push_back({"/tangents", "needs one tangent per point (" + std::to_string(p["points"].size()) + ")"});
+      e.push_back({"/params/tangents", "needs one tangent per point (" + std::to_string(p["points"].size()) + ")"});
   }
   if (kind == "bspline" && p.contains("points") && p["points"].size() < 4)
-    e.push_back({"/points", "a cubic B-spline needs at least 4 points"});
+    e.push_back({"/params/points", "a cubic B-spline needs at least 4 points"});
   if (kind == "bezier" && p.contains("points") && p["points"].size() > 256)
-    e.push_back({"/points", "a Bezier curve takes at most 256 points (degree 255)"});
+    e.push_back({"/params/points", "a Bezier curve takes at most 256 points (degree 255)"});
   return e;
 }
 

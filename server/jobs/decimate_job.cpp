@@ -30,8 +30,8 @@ json decimate_schema() {
 std::vector<ParamError> check_decimate(const json& p) {
   std::vector<ParamError> e;
   if (!p.contains("target_ratio") && !p.contains("target_faces") && !p.contains("max_error"))
-    e.push_back({"", "give at least one of target_ratio, target_faces and max_error"});
-  if (p.value("cost", "quadric") == "view" && !p.contains("eye")) e.push_back({"/eye", "is required with cost view"});
+    e.push_back({"/params", "give at least one of target_ratio, target_faces and max_error"});
+  if (p.value("cost", "quadric") == "view" && !p.contains("eye")) e.push_back({"/params/eye", "is required with cost view"});
   return e;
 }
 

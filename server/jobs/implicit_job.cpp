@@ -39,13 +39,10 @@ implicit::Grid job_grid(const implicit::Node& scene, const json& p) {
 }
 
 std::vector<ParamError> check_implicit(const json& p) {
-  if (!p.contains("scene")) return {{"/scene", "is required"}};
+  if (!p.contains("scene")) return {{"/params/scene", "is required"}};
   try {
     job_grid(*parse_scene(p["scene"], "/params/scene"), p);
-  } catch (ParamErrors& e) {
-    // The registry prefixes /params; the pointers here already carry it.
-    for (auto& err : e.errors)
-      if (err.pointer.rfind("/params", 0) == 0) err.pointer = err.pointer.substr(7);
+  } catch (const ParamErrors& e) {
     return e.errors;
   }
   return {};

@@ -171,9 +171,7 @@ Setup setup(const json& p) {
 std::vector<ParamError> check_levelset(const json& p) {
   try {
     setup(p);
-  } catch (ParamErrors& e) {
-    for (auto& err : e.errors)
-      if (err.pointer.rfind("/params", 0) == 0) err.pointer = err.pointer.substr(7);  // the registry adds it
+  } catch (const ParamErrors& e) {
     return e.errors;
   }
   return {};

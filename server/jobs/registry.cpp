@@ -62,10 +62,7 @@ JobSpec parse_job(const json& doc, const JobRegistry& registry) {
   auto perr = validate(spec.type->schema, params, "/params");
   errors.insert(errors.end(), perr.begin(), perr.end());
   if (errors.empty() && spec.type->check)
-    for (ParamError e : spec.type->check(params)) {
-      e.pointer = "/params" + e.pointer;
-      errors.push_back(e);
-    }
+    for (ParamError& e : spec.type->check(params)) errors.push_back(std::move(e));
   if (!errors.empty()) throw ParamErrors(errors);
   spec.params = apply_defaults(spec.type->schema, params);
   return spec;

@@ -51,7 +51,8 @@ struct JobType {
   //! validated and completed with defaults.
   std::function<JobResult(const Mesh* input, const json& params, Progress& progress)> run;
   //! Checks across parameters that a JSON Schema does not express (e.g. "one of"); errors
-  //! name the fields with pointers relative to params ("/target_ratio"). Optional.
+  //! name the fields with pointers into the job document ("/params/target_ratio"), as the
+  //! parsers of scenes and grids that checks share with the run give them. Optional.
   std::function<std::vector<ParamError>(const json& params)> check = nullptr;
   //! Estimates the result's size from the input's mesh_stats (null without input) and
   //! the params, so a job over the limits is refused before it runs. Optional.

@@ -36,7 +36,7 @@ std::vector<ParamError> check_subdivide(const json& p) {
   if (p.contains("camera")) {
     const json& c = p["camera"];
     if (c.contains("near") && c.contains("far") && c["far"].get<double>() <= c["near"].get<double>())
-      e.push_back({"/camera/far", "must be greater than near"});
+      e.push_back({"/params/camera/far", "must be greater than near"});
   }
   return e;
 }
