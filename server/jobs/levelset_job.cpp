@@ -179,19 +179,6 @@ std::vector<ParamError> check_levelset(const json& p) {
 
 JobSize levelset_size(const json&, const json& p) { return {0, setup(p).grid.cells()}; }
 
-// Progress of operation `index` of `count` as a share of the whole job.
-class Share final : public Progress {
- public:
-  Share(Progress& outer, std::size_t index, std::size_t count) : outer_(outer), index_(index), count_(count) {}
-
- protected:
-  void on_update(std::string_view stage, double f) override { outer_.update(stage, (double(index_) + f) / double(count_)); }
-
- private:
-  Progress& outer_;
-  std::size_t index_, count_;
-};
-
 JobResult run_levelset(const Mesh*, const json& params, Progress& progress) {
   Setup s = setup(params);
   LevelSet ls(s.grid, params["narrow_band"].get<int>());
@@ -199,7 +186,7 @@ JobResult run_levelset(const Mesh*, const json& params, Progress& progress) {
   json steps = json::array();
   auto timed = [&](const std::string& name, std::size_t index, auto&& body) {
     const auto t0 = std::chrono::steady_clock::now();
-    Share share(progress, index, parts);
+    SubProgress share(progress, index, parts);
     const LevelSet::StepReport r = body(share);
     json entry = {{"op", name}, {"dt", r.dt}, {"steps", r.steps}, {"volume", ls.volume()}, {"gradient_error", ls.gradient_error()},
                   {"active_voxels", ls.active_voxels()},
@@ -234,7 +221,7 @@ JobResult run_levelset(const Mesh*, const json& params, Progress& progress) {
       return {};
     });
   }
-  Share last(progress, parts - 1, parts);
+  SubProgress last(progress, parts - 1, parts);
   implicit::ExtractStats st;
   Mesh mesh = ls.extract(last, &st);
   if (mesh.num_faces() == 0) throw Unprocessable("the level set is empty after the operations (nothing to mesh): check the source, bounds and distances");

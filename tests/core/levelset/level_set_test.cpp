@@ -204,6 +204,12 @@ TEST(LevelSet, CsgWithASceneAndCancellation) {
   Progress cancelled;
   cancelled.cancel();
   EXPECT_THROW(ls.offset(0.3, cancelled), Cancelled);
+  // A job's share of its progress sees the job's cancellation, also where only check() runs.
+  Progress job;
+  SubProgress part(job, 1, 3);
+  job.cancel();
+  EXPECT_THROW(part.check(), Cancelled);
+  EXPECT_THROW(ls.reinitialize(10, part), Cancelled);
   EXPECT_THROW(LevelSet(g, 1), InvalidInput);
 }
 
