@@ -5,9 +5,7 @@
 #include <cmath>
 
 #include "core/analysis/analyze.h"
-#include "core/analysis/topology.h"
 #include "core/implicit/marching_cubes.h"
-#include "core/mesh/halfedge_mesh.h"
 #include "server/jobs/registry.h"
 #include "server/jobs/scene_json.h"
 
@@ -64,23 +62,13 @@ JobResult run_implicit(const Mesh*, const json& params, Progress& progress) {
   if (mesh.num_faces() == 0)
     throw Unprocessable("the surface does not cross the bounds at this resolution (nothing to mesh): check the scene, bounds and isovalue");
   progress.update("check", 1.0);
-  RepairReport rr;
-  const HalfedgeMesh hm = HalfedgeMesh::build(mesh, &rr);
-  const TopologyReport topo = topology(hm);
-  out.report = {{"grid", {{"samples", grid.samples}, {"spacing", grid.spacing}, {"cells", grid.cells()},
-                          {"origin", {grid.origin.x(), grid.origin.y(), grid.origin.z()}}}},
-                {"triangles", mesh.num_faces()},
-                {"vertices", mesh.num_vertices()},
-                {"watertight", rr.manifold_input() && topo.closed},
-                {"manifold", rr.manifold_input()},
-                {"boundary_loops", topo.boundary_loops},
-                {"shells", topo.shells},
-                {"genus", topo.genus},
-                {"distance_bound", scene->is_distance_bound()},
-                {"samples", st.samples},
-                {"samples_evaluated", st.samples_evaluated},
-                {"blocks_skipped", st.blocks_skipped},
-                {"blocks", st.blocks}};
+  out.report = surface_report(mesh);
+  out.report.update({{"grid", grid_json(grid)},
+                     {"distance_bound", scene->is_distance_bound()},
+                     {"samples", st.samples},
+                     {"samples_evaluated", st.samples_evaluated},
+                     {"blocks_skipped", st.blocks_skipped},
+                     {"blocks", st.blocks}});
   if (params["color_by"] == "curvature") {
     progress.update("curvature", 1.0);
     std::vector<double> k(mesh.num_vertices());

@@ -4,9 +4,7 @@
 #include <chrono>
 #include <cmath>
 
-#include "core/analysis/topology.h"
 #include "core/levelset/level_set.h"
-#include "core/mesh/halfedge_mesh.h"
 #include "server/jobs/registry.h"
 #include "server/jobs/scene_json.h"
 
@@ -226,24 +224,16 @@ JobResult run_levelset(const Mesh*, const json& params, Progress& progress) {
   Mesh mesh = ls.extract(last, &st);
   if (mesh.num_faces() == 0) throw Unprocessable("the level set is empty after the operations (nothing to mesh): check the source, bounds and distances");
   progress.update("check", 1.0);
-  RepairReport rr;
-  const HalfedgeMesh hm = HalfedgeMesh::build(mesh, &rr);
-  const TopologyReport topo = topology(hm);
   JobResult out;
-  out.report = {{"grid", {{"samples", s.grid.samples}, {"spacing", s.grid.spacing}, {"cells", s.grid.cells()},
-                          {"origin", {s.grid.origin.x(), s.grid.origin.y(), s.grid.origin.z()}}}},
-                {"narrow_band", ls.band()},
-                {"active_blocks", ls.active_blocks()},
-                {"total_blocks", ls.total_blocks()},
-                {"memory_bytes", ls.memory_bytes()},
-                {"operations", steps},
-                {"volume", ls.volume()},
-                {"gradient_error", ls.gradient_error()},
-                {"triangles", mesh.num_faces()},
-                {"vertices", mesh.num_vertices()},
-                {"watertight", rr.manifold_input() && topo.closed},
-                {"shells", topo.shells},
-                {"genus", topo.genus}};
+  out.report = surface_report(mesh);
+  out.report.update({{"grid", grid_json(s.grid)},
+                     {"narrow_band", ls.band()},
+                     {"active_blocks", ls.active_blocks()},
+                     {"total_blocks", ls.total_blocks()},
+                     {"memory_bytes", ls.memory_bytes()},
+                     {"operations", steps},
+                     {"volume", ls.volume()},
+                     {"gradient_error", ls.gradient_error()}});
   out.mesh = std::move(mesh);
   return out;
 }

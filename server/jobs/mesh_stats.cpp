@@ -1,3 +1,5 @@
+#include "core/analysis/topology.h"
+#include "core/mesh/halfedge_mesh.h"
 #include "core/mesh/mesh_ops.h"
 #include "server/jobs/registry.h"
 
@@ -23,6 +25,19 @@ std::string encode_result(const JobResult& result, io::Format format, const std:
   io::WriteOptions w = result.write;
   w.extras_json = extras_json;
   return io::write_scene(nodes, format, w);
+}
+
+json surface_report(const Mesh& mesh) {
+  RepairReport rr;
+  const HalfedgeMesh hm = HalfedgeMesh::build(mesh, &rr);
+  const TopologyReport topo = topology(hm);
+  return {{"triangles", mesh.num_faces()},
+          {"vertices", mesh.num_vertices()},
+          {"watertight", rr.manifold_input() && topo.closed},
+          {"manifold", rr.manifold_input()},
+          {"boundary_loops", topo.boundary_loops},
+          {"shells", topo.shells},
+          {"genus", topo.genus}};
 }
 
 }  // namespace facet::jobs

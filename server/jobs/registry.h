@@ -89,6 +89,9 @@ inline Vec3d vec3_of(const json& a) { return {a[0].get<double>(), a[1].get<doubl
 
 //! Summary figures of a mesh: counts, bounding box, attributes.
 json mesh_stats(const Mesh& mesh);
+//! What a job that builds a surface reports of it: triangles, vertices, watertight,
+//! manifold, boundary_loops, shells, genus.
+json surface_report(const Mesh& mesh);
 
 //! Encodes a job's result (mesh and overlays) with its write options and `extras_json`.
 std::string encode_result(const JobResult& result, io::Format format, const std::string& extras_json);

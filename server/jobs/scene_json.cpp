@@ -201,6 +201,10 @@ BoundingBox scene_bounds(const implicit::Node& scene, const std::string& pointer
   return out;
 }
 
+json grid_json(const implicit::Grid& g) {
+  return {{"samples", g.samples}, {"spacing", g.spacing}, {"cells", g.cells()}, {"origin", {g.origin.x(), g.origin.y(), g.origin.z()}}};
+}
+
 json bounds_param(const std::string& description) {
   const json point = {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}};
   return object_param(description, {{"min", point}, {"max", point}});

@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "core/implicit/marching_cubes.h"
 #include "core/implicit/scene.h"
 #include "server/jobs/schema.h"
 
@@ -16,6 +17,9 @@ implicit::NodePtr parse_scene(const json& node, const std::string& pointer);
 //! The scene's box padded by 5% of its largest side on every side; ParamErrors at
 //! `pointer` when the scene is unbounded.
 BoundingBox scene_bounds(const implicit::Node& scene, const std::string& pointer);
+
+//! A sampling grid as job reports show it: samples, spacing, cells, origin.
+json grid_json(const implicit::Grid& grid);
 
 //! The schema of a `bounds` parameter: {min: [x,y,z], max: [x,y,z]}.
 json bounds_param(const std::string& description);
