@@ -53,6 +53,12 @@ double positive(const json& o, const char* key, const std::string& at, bool requ
   return o[key].get<double>();
 }
 
+double number_at(const json& o, const char* key, const std::string& at, double def) {
+  if (!o.contains(key)) return def;
+  if (!o[key].is_number() || !std::isfinite(o[key].get<double>())) bad(at + "/" + key, "must be a finite number");
+  return o[key].get<double>();
+}
+
 Vec3d vec3_at(const json& o, const char* key, const std::string& at, const Vec3d& def) {
   if (!o.contains(key)) return def;
   const json& v = o[key];
@@ -73,11 +79,11 @@ levelset::Velocity velocity_of(const json& v, const std::string& at, const Bound
   if (!p.is_object()) bad(here, "must be an object");
   if (kind == "rotation")
     return levelset::rotation_velocity(vec3_at(p, "center", here, Vec3d::Zero()), vec3_at(p, "axis", here, Vec3d(0, 0, 1)),
-                                       p.contains("degrees_per_time") && p["degrees_per_time"].is_number() ? p["degrees_per_time"].get<double>() : 360,
+                                       number_at(p, "degrees_per_time", here, 360),
                                        domain);
   if (kind == "swirl")
     return levelset::swirl_velocity(vec3_at(p, "center", here, Vec3d::Zero()), vec3_at(p, "axis", here, Vec3d(0, 0, 1)),
-                                    p.contains("strength") && p["strength"].is_number() ? p["strength"].get<double>() : 1,
+                                    number_at(p, "strength", here, 1),
                                     positive(p, "radius", here, false, 0.5));
   bad(at, "unknown velocity '" + kind + "': constant, rotation or swirl");
 }

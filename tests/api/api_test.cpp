@@ -355,6 +355,9 @@ TEST(Api, LevelsetJob) {
   EXPECT_EQ(body(bad)["errors"][0]["pointer"], "/params/operations/0/distance");
   bad = s.client->Post("/v1/jobs", json{{"type", "levelset"}, {"params", {{"source", source}, {"operations", {{{"op", "morph"}, {"time", 1}, {"target", {{"op", "cube"}}}}}}}}}.dump(), "application/json");
   EXPECT_EQ(body(bad)["errors"][0]["pointer"], "/params/operations/0/target/op");
+  bad = s.client->Post("/v1/jobs", json{{"type", "levelset"}, {"params", {{"source", source}, {"operations", {{{"op", "advect"}, {"time", 1},
+                                   {"velocity", {{"rotation", {{"degrees_per_time", "fast"}}}}}}}}}}}.dump(), "application/json");
+  EXPECT_EQ(body(bad)["errors"][0]["pointer"], "/params/operations/0/velocity/rotation/degrees_per_time");
   expect_problem(s.client->Post("/v1/jobs", json{{"type", "levelset"}, {"params", json::object()}}.dump(), "application/json"), 400, "/params/source");
   expect_problem(s.client->Post("/v1/jobs", json{{"type", "levelset"}, {"params", {{"source", source}, {"resolution", 2000}}}}.dump(), "application/json"),
                  422, "grid of");
