@@ -204,12 +204,17 @@ void LevelSet::rebuild_band(Progress& progress) {
 
 // ---------------------------------------------------------------- sources
 
-void LevelSet::set_from(const implicit::Node& field, Progress& progress) {
+bool LevelSet::may_hold_surface(const implicit::Node& field, int bi, int bj, int bk, double& centre_value) const {
   const double h = grid_.spacing;
+  const Vec3d c = grid_.point(bi * kBlock, bj * kBlock, bk * kBlock) + Vec3d::Constant(0.5 * (kBlock - 1) * h);
+  centre_value = field.value(c);
   const double half_diagonal = 0.5 * (kBlock - 1) * h * std::sqrt(3.0);
+  return !field.is_distance_bound() || std::abs(centre_value) <= half_diagonal + background_;
+}
+
+void LevelSet::set_from(const implicit::Node& field, Progress& progress) {
   if (!dense()) {
     // Blocks that can hold the surface (all of them when the field is no distance bound).
-    const bool bound = field.is_distance_bound();
     blocks_.clear();
     std::fill(table_.begin(), table_.end(), -1);
     for (int bk = 0; bk < nb_[2]; ++bk) {
@@ -217,10 +222,10 @@ void LevelSet::set_from(const implicit::Node& field, Progress& progress) {
       for (int bj = 0; bj < nb_[1]; ++bj)
         for (int bi = 0; bi < nb_[0]; ++bi) {
           const std::size_t b = block_index(bi, bj, bk);
-          const Vec3d c = grid_.point(bi * kBlock, bj * kBlock, bk * kBlock) + Vec3d::Constant(0.5 * (kBlock - 1) * h);
-          const double v = field.value(c);
+          double v = 0;
+          const bool near = may_hold_surface(field, bi, bj, bk, v);
           sign_[b] = v < 0 ? -1 : 1;
-          if (bound && std::abs(v) > half_diagonal + background_) continue;
+          if (!near) continue;
           table_[b] = std::int32_t(blocks_.size());
           blocks_.push_back({bi, bj, bk});
         }
@@ -234,19 +239,15 @@ void LevelSet::set_from(const implicit::Node& field, Progress& progress) {
 }
 
 void LevelSet::csg(Csg op, const implicit::Node& field, Progress& progress) {
-  const double h = grid_.spacing;
   if (!dense()) {
     // The scene's surface may lie where the band is not: activate the blocks it crosses.
-    const double half_diagonal = 0.5 * (kBlock - 1) * h * std::sqrt(3.0);
-    const bool bound = field.is_distance_bound();
     for (int bk = 0; bk < nb_[2]; ++bk)
       for (int bj = 0; bj < nb_[1]; ++bj)
         for (int bi = 0; bi < nb_[0]; ++bi) {
           const std::size_t b = block_index(bi, bj, bk);
           if (table_[b] >= 0) continue;
-          const Vec3d c = grid_.point(bi * kBlock, bj * kBlock, bk * kBlock) + Vec3d::Constant(0.5 * (kBlock - 1) * h);
-          const double f = field.value(c);
-          if (!bound || std::abs(f) <= half_diagonal + background_) {
+          double f = 0;
+          if (may_hold_surface(field, bi, bj, bk, f)) {
             table_[b] = std::int32_t(blocks_.size());
             blocks_.push_back({bi, bj, bk});
             data_.insert(data_.end(), kBlockVoxels, sign_[b] * background_);

@@ -93,7 +93,9 @@ class LevelSet {
   Mesh extract(Progress& progress, implicit::ExtractStats* stats = nullptr) const;
 
  private:
-  friend class LevelSetField;
+  //! Whether block (bi, bj, bk) can hold `field`'s surface (always, when the field is no
+  //! distance bound); `centre_value` is the field at the block's centre.
+  bool may_hold_surface(const implicit::Node& field, int bi, int bj, int bk, double& centre_value) const;
   std::size_t block_index(int bi, int bj, int bk) const {
     return (std::size_t(bk) * nb_[1] + bj) * nb_[0] + bi;
   }
