@@ -2,17 +2,12 @@
 // proto/openapi.json (OpenAPI 3.1 schemas are JSON Schema 2020-12; ajv checks them).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
-import { mkdtempSync, readFileSync, readdirSync, rmSync } from 'node:fs';
-import { createServer } from 'node:net';
-import { tmpdir } from 'node:os';
-import { join, dirname } from 'node:path';
-import { fileURLToPath } from 'node:url';
+import { readFileSync, readdirSync } from 'node:fs';
+import { join } from 'node:path';
 import Ajv2020 from 'ajv/dist/2020.js';
 import addFormats from 'ajv-formats';
+import { root, startFacet } from './facet-server.mjs';
 
-const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
-const exe = process.env.FACET_EXE ?? join(root, 'build', 'facet');
 const openapi = JSON.parse(readFileSync(join(root, 'proto', 'openapi.json'), 'utf8'));
 const base = 'https://facet.invalid/';
 
@@ -53,21 +48,12 @@ async function check(path, method, url, init = {}) {
   return { res, text };
 }
 
-let proc, server, data;
+let facet, server;
 before(async () => {
-  const port = await new Promise((resolve) => {
-    const s = createServer().listen(0, '127.0.0.1', () => { const p = s.address().port; s.close(() => resolve(p)); });
-  });
-  data = mkdtempSync(join(tmpdir(), 'facet-openapi-'));
-  proc = spawn(exe, ['serve', '--port', String(port), '--data', data, '--quiet-log', '--workers', '2', '--proto', join(root, 'proto')], { stdio: 'ignore' });
-  server = `http://127.0.0.1:${port}`;
-  for (let i = 0; i < 300; i++) {
-    try { if ((await fetch(server + '/healthz')).ok) return; } catch {}
-    await new Promise((r) => setTimeout(r, 20));
-  }
-  throw new Error('server did not start');
+  facet = await startFacet({ name: 'facet-openapi' });
+  server = facet.url;
 });
-after(() => { proc?.kill('SIGTERM'); rmSync(data, { recursive: true, force: true }); });
+after(() => facet?.stop());
 
 test('every route answers as the contract says', async () => {
   await check('/healthz', 'get', '/healthz');

@@ -4,41 +4,23 @@
 // failed requests on the way. Screenshots go to build/test-output/page/.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
 import { existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
-import { createServer } from 'node:net';
 import { tmpdir } from 'node:os';
-import { join, dirname } from 'node:path';
-import { fileURLToPath } from 'node:url';
+import { join } from 'node:path';
 import { chromium } from 'playwright-core';
 import validator from 'gltf-validator';
+import { root, startFacet } from './facet-server.mjs';
 
-const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
-const exe = process.env.FACET_EXE ?? join(root, 'build', 'facet');
 const outDir = join(process.env.FACET_TEST_OUTPUT_DIR ?? join(root, 'build', 'test-output'), 'page');
 const browserPath = process.env.FACET_CHROMIUM ?? '/usr/bin/chromium';
 const data = (name) => join(root, 'tests', 'data', name);
 
-let proc, server, dataDir, profile, context;
-
-async function freePort() {
-  return new Promise((resolve) => {
-    const s = createServer().listen(0, '127.0.0.1', () => { const p = s.address().port; s.close(() => resolve(p)); });
-  });
-}
+let facet, server, profile, context;
 
 before(async () => {
   mkdirSync(outDir, { recursive: true });
-  const port = await freePort();
-  dataDir = mkdtempSync(join(tmpdir(), 'facet-page-'));
-  proc = spawn(exe, ['serve', '--port', String(port), '--data', dataDir, '--quiet-log', '--workers', '2',
-    '--web', join(root, 'web'), '--proto', join(root, 'proto')], { stdio: 'ignore' });
-  server = `http://127.0.0.1:${port}`;
-  let up = false;
-  for (let i = 0; i < 300 && !up; i++) {
-    try { up = (await fetch(`${server}/healthz`)).ok; } catch { await new Promise((r) => setTimeout(r, 20)); }
-  }
-  assert.ok(up, 'facet serve started');
+  facet = await startFacet({ name: 'facet-page', extraArgs: ['--web', join(root, 'web')] });
+  server = facet.url;
   profile = mkdtempSync(join(tmpdir(), 'facet-chromium-'));
   // The flags that give WebGL under SwiftShader on a headless machine without network.
   context = await chromium.launchPersistentContext(profile, {
@@ -50,8 +32,7 @@ before(async () => {
 
 after(async () => {
   await context?.close();
-  proc?.kill('SIGTERM');
-  rmSync(dataDir, { recursive: true, force: true });
+  facet?.stop();
   rmSync(profile, { recursive: true, force: true });
 });
 
