@@ -50,6 +50,21 @@ function dl(entries) {
   return d;
 }
 
+/** A list entry: a button with a name line and a meta line, appended to `list`. */
+function listButton(list, name, meta, onClick) {
+  const li = document.createElement('li');
+  const b = document.createElement('button');
+  b.type = 'button';
+  b.className = 'item';
+  b.innerHTML = '<span class="name"></span><span class="meta"></span>';
+  $('.name', b).textContent = name;
+  $('.meta', b).textContent = meta;
+  b.addEventListener('click', onClick);
+  li.append(b);
+  list.append(li);
+  return b;
+}
+
 export class App {
   constructor(root = document) {
     this.root = root;
@@ -148,18 +163,9 @@ export class App {
     const meshes = await this.api.meshes(30);
     list.replaceChildren();
     for (const m of meshes) {
-      const li = document.createElement('li');
-      const b = document.createElement('button');
-      b.type = 'button';
-      b.className = 'item';
+      const b = listButton(list, m.name || m.id, `${fmtNumber(m.stats.faces)} faces · ${fmtBytes(m.bytes)}`, () => this.useMesh(m));
       b.dataset.mesh = m.id;
       b.setAttribute('aria-pressed', String(this.input?.id === m.id));
-      b.innerHTML = '<span class="name"></span><span class="meta"></span>';
-      $('.name', b).textContent = m.name || m.id;
-      $('.meta', b).textContent = `${fmtNumber(m.stats.faces)} faces · ${fmtBytes(m.bytes)}`;
-      b.addEventListener('click', () => this.useMesh(m));
-      li.append(b);
-      list.append(li);
     }
     $('#meshes-empty').hidden = meshes.length > 0;
   }
@@ -351,18 +357,11 @@ export class App {
     try { jobs = await this.api.jobs(20); } catch { return; }
     list.replaceChildren();
     for (const j of jobs) {
-      const li = document.createElement('li');
-      const b = document.createElement('button');
-      b.type = 'button';
-      b.className = `item job ${j.status}`;
-      b.dataset.job = j.id;
-      b.innerHTML = '<span class="name"></span><span class="meta"></span>';
-      $('.name', b).textContent = `${j.type} · ${j.status}`;
       const faces = j.result?.stats?.faces;
-      $('.meta', b).textContent = `${shortTime(j.created_at)}${faces !== undefined ? ` · ${fmtNumber(faces)} faces` : ''}${j.seconds ? ` · ${fmtTime(j.seconds)}` : ''}`;
-      b.addEventListener('click', () => this.openJob(j));
-      li.append(b);
-      list.append(li);
+      const meta = `${shortTime(j.created_at)}${faces !== undefined ? ` · ${fmtNumber(faces)} faces` : ''}${j.seconds ? ` · ${fmtTime(j.seconds)}` : ''}`;
+      const b = listButton(list, `${j.type} · ${j.status}`, meta, () => this.openJob(j));
+      b.classList.add('job', j.status);
+      b.dataset.job = j.id;
     }
     $('#jobs-empty').hidden = jobs.length > 0;
   }
