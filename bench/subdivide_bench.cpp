@@ -4,8 +4,6 @@
 // meshes and ~100k-face tori. Every timing starts from the same arrays (positions and face
 // lists) and ends with the refined positions and faces in the library's own structure; all
 // single-threaded. Prints a Markdown table; each figure is the best of a few repetitions.
-#include <opensubdiv/far/primvarRefiner.h>
-#include <opensubdiv/far/topologyDescriptor.h>
 
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
@@ -27,22 +25,13 @@
 #include "core/io/mesh_io.h"
 #include "core/mesh/progress.h"
 #include "core/remesh/subdivide.h"
+#include "tests/reference/osd_refine.h"
 #include "tests/test_meshes.h"
 
 using namespace facet;
 using facet::bench::best_seconds;
 
 namespace {
-
-struct OsdPoint {
-  float p[3];
-  void Clear() { p[0] = p[1] = p[2] = 0; }
-  void AddWithWeight(const OsdPoint& s, float w) {
-    p[0] += w * s.p[0];
-    p[1] += w * s.p[1];
-    p[2] += w * s.p[2];
-  }
-};
 
 std::size_t run_osd(const Mesh& mesh, bool loop, int levels) {
   using namespace OpenSubdiv;
@@ -53,25 +42,8 @@ std::size_t run_osd(const Mesh& mesh, bool loop, int levels) {
   desc.numFaces = int(mesh.num_faces());
   desc.numVertsPerFace = sizes.data();
   desc.vertIndicesPerFace = reinterpret_cast<const int*>(mesh.corners.data());
-  Sdc::Options options;
-  options.SetVtxBoundaryInterpolation(Sdc::Options::VTX_BOUNDARY_EDGE_ONLY);
-  using Factory = Far::TopologyRefinerFactory<Far::TopologyDescriptor>;
-  Far::TopologyRefiner* refiner =
-      Factory::Create(desc, Factory::Options(loop ? Sdc::SCHEME_LOOP : Sdc::SCHEME_CATMARK, options));
-  refiner->RefineUniform(Far::TopologyRefiner::UniformOptions(levels));
-  std::vector<OsdPoint> buffer(refiner->GetNumVerticesTotal());
-  for (std::size_t v = 0; v < mesh.num_vertices(); ++v)
-    for (int i = 0; i < 3; ++i) buffer[v].p[i] = mesh.positions[v][i];
-  Far::PrimvarRefiner primvar(*refiner);
-  OsdPoint* src = buffer.data();
-  for (int level = 1; level <= levels; ++level) {
-    OsdPoint* dst = src + refiner->GetLevel(level - 1).GetNumVertices();
-    primvar.Interpolate(level, src, dst);
-    src = dst;
-  }
-  const std::size_t faces = refiner->GetLevel(levels).GetNumFaces();
-  delete refiner;
-  return faces;
+  const auto r = reference::osd_refine<float>(desc, loop ? Sdc::SCHEME_LOOP : Sdc::SCHEME_CATMARK, levels, mesh);
+  return r.refiner->GetLevel(levels).GetNumFaces();
 }
 
 template <class OM>

@@ -16,23 +16,14 @@
 #include <string>
 #include <vector>
 
-#include <opensubdiv/far/primvarRefiner.h>
-#include <opensubdiv/far/topologyDescriptor.h>
 
 #include "core/io/mesh_io.h"
 #include "core/mesh/mesh_ops.h"
+#include "tests/reference/osd_refine.h"
 
 using namespace OpenSubdiv;
 
 namespace {
-
-struct Point {
-  double p[3];
-  void Clear() { p[0] = p[1] = p[2] = 0; }
-  void AddWithWeight(const Point& s, float w) {
-    for (int i = 0; i < 3; ++i) p[i] += double(w) * s.p[i];
-  }
-};
 
 struct Tags {
   std::vector<int> crease_pairs;
@@ -98,29 +89,13 @@ int main(int argc, char** argv) {
   desc.cornerVertexIndices = tags.corners.data();
   desc.cornerWeights = tags.corner_weights.data();
 
-  Sdc::Options options;
-  options.SetVtxBoundaryInterpolation(Sdc::Options::VTX_BOUNDARY_EDGE_ONLY);
-  const Sdc::SchemeType type = scheme == "loop" ? Sdc::SCHEME_LOOP : Sdc::SCHEME_CATMARK;
-  using Factory = Far::TopologyRefinerFactory<Far::TopologyDescriptor>;
-  Far::TopologyRefiner* refiner = Factory::Create(desc, Factory::Options(type, options));
-  if (!refiner) {
+  const auto r = facet::reference::osd_refine<double>(desc, scheme == "loop" ? Sdc::SCHEME_LOOP : Sdc::SCHEME_CATMARK, levels, mesh);
+  if (!r.refiner) {
     std::fprintf(stderr, "OpenSubdiv refused the topology\n");
     return 1;
   }
-  refiner->RefineUniform(Far::TopologyRefiner::UniformOptions(levels));
-
-  std::vector<Point> buffer(refiner->GetNumVerticesTotal());
-  for (std::size_t v = 0; v < mesh.num_vertices(); ++v)
-    for (int i = 0; i < 3; ++i) buffer[v].p[i] = mesh.positions[v][i];
-  Far::PrimvarRefiner primvar(*refiner);
-  Point* src = buffer.data();
-  for (int level = 1; level <= levels; ++level) {
-    Point* dst = src + refiner->GetLevel(level - 1).GetNumVertices();
-    primvar.Interpolate(level, src, dst);
-    src = dst;
-  }
-
-  const Far::TopologyLevel& last = refiner->GetLevel(levels);
+  const auto* src = r.finest();
+  const Far::TopologyLevel& last = r.refiner->GetLevel(levels);
   facet::Mesh out;
   out.positions.resize(last.GetNumVertices());
   for (int v = 0; v < last.GetNumVertices(); ++v)
@@ -134,6 +109,5 @@ int main(int argc, char** argv) {
   facet::io::write_mesh_file(out, argv[4], wo);
   std::printf("%s level %d: %d vertices, %d faces\n", argv[3], levels, last.GetNumVertices(),
               last.GetNumFaces());
-  delete refiner;
   return 0;
 }
