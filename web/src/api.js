@@ -55,7 +55,6 @@ export class Api {
   jobTypes() { return this.request('GET', '/v1/job-types'); }
   meshes(limit = 50) { return this.request('GET', `/v1/meshes?limit=${limit}`).then((r) => r.meshes); }
   mesh(id) { return this.request('GET', `/v1/meshes/${encodeURIComponent(id)}`); }
-  deleteMesh(id) { return this.request('DELETE', `/v1/meshes/${encodeURIComponent(id)}`); }
   jobs(limit = 20) { return this.request('GET', `/v1/jobs?limit=${limit}`).then((r) => r.jobs); }
   job(id) { return this.request('GET', `/v1/jobs/${encodeURIComponent(id)}`); }
   submit(job) { return this.request('POST', '/v1/jobs', { json: job }); }

@@ -154,8 +154,6 @@ export class JobForm {
     }
   }
 
-  field(pointer) { return this.fields.find((f) => f.pointer === pointer); }
-
   clearErrors() {
     for (const f of this.fields) {
       f.errorEl.hidden = true;

@@ -129,7 +129,6 @@ export class Viewer {
   }
 
   get split() { return this.hasBefore && this.display.compare === 'split'; }
-  get hasContent() { return this.result.children.length > 0; }
   get hasBefore() { return this.before.children.length > 0; }
   get hasOverlays() {
     let any = false;
