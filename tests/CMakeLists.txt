@@ -23,6 +23,7 @@ facet_test(remesh_tests core/remesh/decimate_test.cpp core/remesh/subdivide_test
 facet_test(curves_tests core/curves/curves_test.cpp)
 facet_test(implicit_tests core/implicit/implicit_test.cpp)
 facet_test(levelset_tests core/levelset/level_set_test.cpp)
+facet_test(fluid_tests core/fluid/fluid_test.cpp)
 if(NOT FACET_SANITIZE)
   facet_test(cli_tests server/cli_test.cpp server/schema_test.cpp)
   add_dependencies(cli_tests facet)

@@ -281,16 +281,23 @@ void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcel
   for_each_active([&](int i, int j, int k, std::size_t slot) {
     const double p = phi0[slot];
     const float nbr[6] = {at(i - 1, j, k), at(i + 1, j, k), at(i, j - 1, k), at(i, j + 1, k), at(i, j, k - 1), at(i, j, k + 1)};
-    if (!subcell && std::abs(p) < 2 * h) {
-      pinned[slot] = float(p);  // upkeep: the samples within two voxels of the zero set stay
-      return;
-    }
+    const float far[6] = {at(i - 2, j, k), at(i + 2, j, k), at(i, j - 2, k), at(i, j + 2, k), at(i, j, k - 2), at(i, j, k + 2)};
     bool crossing = p == 0;
     for (float q : nbr) crossing |= (q < 0) != (p < 0);
+    if (!subcell && std::abs(p) < 2 * h) {
+      // Upkeep: the samples within two voxels of a sign change stay as they are. (Not every
+      // |φ| < 2h: where φ has flattened out with no zero set near, it must become a
+      // distance again, or the flat region would pass for the surface's neighbourhood.)
+      bool near = crossing;
+      for (float q : far) near |= (q < 0) != (p < 0);
+      if (near) {
+        pinned[slot] = float(p);
+        return;
+      }
+    }
     if (!crossing) return;
     // Fourth-order central differences: second order ones bias D by O(h²κ²), which repeated
     // reinitialisations (every band rebuild) would add up into a drift of the surface.
-    const float far[6] = {at(i - 2, j, k), at(i + 2, j, k), at(i, j - 2, k), at(i, j + 2, k), at(i, j, k - 2), at(i, j, k + 2)};
     double g2 = 0;
     for (int d = 0; d < 3; ++d) {
       const double diff = (8.0 * (nbr[2 * d + 1] - nbr[2 * d]) - (far[2 * d + 1] - far[2 * d])) / 12.0;
@@ -354,8 +361,7 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
   const bool outward = distance > 0;
   const int steps = int(std::ceil(std::abs(distance) / (0.45 * h)));
   const double dt = std::abs(distance) / steps;  // speed 1: CFL dt ≤ 0.45 h
-  const double budget = dense() ? 1e30 : 0.5 * (band_ - 1) * h;
-  run_steps(steps, budget, outward ? "dilate" : "erode", progress, [&] {
+  run_steps(steps, motion_budget(), outward ? "dilate" : "erode", progress, [&] {
     const double moved = step([&](int i, int j, int k, float phi) {
       const double c = phi;
       const double a[3] = {(c - at(i - 1, j, k)) / h, (c - at(i, j - 1, k)) / h, (c - at(i, j, k - 1)) / h};
@@ -374,8 +380,7 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
   const double ramp = (dense() ? 3 : band_) * h;  // speed −φ_target / ramp, clamped to [−1, 1]
   const int steps = int(std::ceil(time / (0.45 * h)));
   const double dt = time / steps;
-  const double budget = dense() ? 1e30 : 0.5 * (band_ - 1) * h;
-  run_steps(steps, budget, "morph", progress, [&] {
+  run_steps(steps, motion_budget(), "morph", progress, [&] {
     const double moved = step([&](int i, int j, int k, float phi) {
       const double f = -std::clamp(target.value(grid_.point(i, j, k)) / ramp, -1.0, 1.0);
       if (f == 0) return double(phi);
@@ -399,8 +404,7 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
     steps = int(std::ceil(time / max_dt));
     dt = time / steps;
   }
-  const double budget = dense() ? 1e30 : 0.5 * (band_ - 1) * h;
-  run_steps(steps, budget, "smooth", progress, [&] {
+  run_steps(steps, motion_budget(), "smooth", progress, [&] {
     const double moved = step([&](int i, int j, int k, float phi) {
       const double c = phi;
       const double xm = at(i - 1, j, k), xp = at(i + 1, j, k), ym = at(i, j - 1, k), yp = at(i, j + 1, k);
@@ -439,20 +443,35 @@ LevelSet::StepReport LevelSet::advect(const std::function<Vec3d(const Vec3d&)>& 
   }
   const int steps = int(std::ceil(time * fastest / h));
   const double dt = time / steps;
-  const double budget = dense() ? 1e30 : 0.5 * (band_ - 1) * h;
-  run_steps(steps, budget, "advect", progress, [&] {
-    spare_.resize(data_.size());
-    for_each_active([&](int i, int j, int k, std::size_t slot) {
-      const Vec3d x = grid_.point(i, j, k);
-      const Vec3d mid = x - 0.5 * dt * velocity(x);
-      spare_[slot] = float(sample_cubic(x - dt * velocity(mid)));
-    });
-    std::swap(data_, spare_);
-    const double moved = front_motion();
-    clamp_to_band();
-    return moved;
-  }, [&] { rebuild_band(progress); });
+  run_steps(steps, motion_budget(), "advect", progress, [&] { return advect_once(velocity, dt); },
+            [&] { rebuild_band(progress); });
   return {dt, steps};
+}
+
+double LevelSet::advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt) {
+  spare_.resize(data_.size());
+  for_each_active([&](int i, int j, int k, std::size_t slot) {
+    const Vec3d x = grid_.point(i, j, k);
+    const Vec3d mid = x - 0.5 * dt * velocity(x);
+    spare_[slot] = float(sample_cubic(x - dt * velocity(mid)));
+  });
+  std::swap(data_, spare_);
+  const double moved = front_motion();
+  clamp_to_band();
+  return moved;
+}
+
+void LevelSet::advect_step(const std::function<Vec3d(const Vec3d&)>& velocity, double max_speed, double dt,
+                           Progress& progress) {
+  if (dt <= 0) return;
+  const int steps = std::max(1, int(std::ceil(dt * max_speed / grid_.spacing)));
+  for (int s = 0; s < steps; ++s) {
+    pending_motion_ += advect_once(velocity, dt / steps);
+    if (pending_motion_ >= motion_budget()) {
+      rebuild_band(progress);
+      pending_motion_ = 0;
+    }
+  }
 }
 
 // ---------------------------------------------------------------- measures and output

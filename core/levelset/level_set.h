@@ -76,6 +76,10 @@ class LevelSet {
   StepReport mean_curvature_flow(int steps, double time, Progress& progress);
   //! Advection by `velocity(p)` (model units per unit time) for `time`; `max_speed` bounds |v|.
   StepReport advect(const std::function<Vec3d(const Vec3d&)>& velocity, double max_speed, double time, Progress& progress);
+  //! Advection for one step of a simulation that owns the clock (the fluid's free surface):
+  //! `dt` is split into CFL-1 steps by `max_speed`, and the band is rebuilt only once the
+  //! front has moved far enough since the last rebuild, not at the end of every call.
+  void advect_step(const std::function<Vec3d(const Vec3d&)>& velocity, double max_speed, double dt, Progress& progress);
   //! Moves the surface toward the zero set of `target` (speed −φ_target, clamped to the band).
   StepReport morph(const implicit::Node& target, double time, Progress& progress);
   //! Reinitialisation: `iterations` pseudo-time steps of Δt = 0.45 h.
@@ -105,6 +109,9 @@ class LevelSet {
   //! swapped; returns how far the zero set moved at most.
   template <class F> double step(F&& update);
   double front_motion() const;
+  //! One semi-Lagrangian step (RK2 backtrace, tricubic); returns the front's motion.
+  double advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt);
+  double motion_budget() const { return dense() ? 1e30 : 0.5 * (band_ - 1) * grid_.spacing; }
   double reinit_update(int i, int j, int k, std::size_t slot) const;
   //! Narrow band: activates blocks near the zero set and their neighbours, drops the rest,
   //! and reinitialises. Dense: reinitialises only.
@@ -124,7 +131,8 @@ class LevelSet {
   std::vector<std::int8_t> sign_;              // inactive block: −1 inside, +1 outside
   std::vector<std::array<int, 3>> blocks_;     // active blocks' coordinates
   std::vector<float> data_, spare_;            // active blocks' samples, kBlockVoxels each
-  std::vector<float> reinit_phi0_, reinit_pinned_;  // φ₀ and the subcell-fix distances of a reinitialisation
+  std::vector<float> reinit_phi0_, reinit_pinned_;
+  double pending_motion_ = 0;  // front motion since the last band rebuild (advect_step)  // φ₀ and the subcell-fix distances of a reinitialisation
 };
 
 //! Named velocity fields for the advect operation.

@@ -1,0 +1,522 @@
+#include "core/fluid/fluid.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+
+#include "core/implicit/marching_cubes.h"
+#include "core/mesh/errors.h"
+
+namespace facet::fluid {
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double spacing_of(const BoundingBox& domain, int resolution) {
+  return (domain.max - domain.min).maxCoeff() / resolution;
+}
+
+implicit::Grid centre_grid(const BoundingBox& domain, int resolution) {
+  implicit::Grid g;
+  g.spacing = spacing_of(domain, resolution);
+  g.origin = domain.min + Vec3d::Constant(0.5 * g.spacing);
+  g.samples = grid_cells(domain, resolution);
+  return g;
+}
+
+// A face's neighbours along one axis in the face grid: the extrapolation's stencil.
+constexpr int kDirs[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
+
+}  // namespace
+
+std::array<int, 3> grid_cells(const BoundingBox& domain, int resolution) {
+  const Vec3d size = domain.max - domain.min;
+  const double h = size.maxCoeff() / resolution;
+  std::array<int, 3> n{};
+  for (int d = 0; d < 3; ++d) n[d] = std::max(1, int(std::lround(size[d] / h)));
+  return n;
+}
+
+Simulation::Simulation(const Settings& settings, const implicit::Node& water, const implicit::Node* solids,
+                       Progress& progress)
+    : settings_(settings),
+      n_(grid_cells(settings.domain, settings.resolution)),
+      h_(spacing_of(settings.domain, settings.resolution)),
+      origin_(settings.domain.min),
+      phi_(centre_grid(settings.domain, settings.resolution), settings.band) {
+  for (int d = 0; d < 3; ++d)
+    if (n_[d] < 3) throw InvalidInput("the domain must be at least 3 cells deep on every axis");
+  if (!(settings.fps > 0) || !(settings.cfl > 0) || !(settings.tolerance > 0) || settings.max_iterations < 1)
+    throw InvalidInput("fps, cfl, tolerance and max_iterations must be positive");
+  const std::size_t cells = std::size_t(n_[0]) * n_[1] * n_[2];
+  type_.assign(cells, kAir);
+  solid_phi_.assign(cells, 1e30f);
+  for (int a = 0; a < 3; ++a) {
+    fdims_[a] = n_;
+    fdims_[a][a] += 1;
+    u_[a].assign(std::size_t(fdims_[a][0]) * fdims_[a][1] * fdims_[a][2], 0.0);
+    wall_[a].assign(u_[a].size(), 0);
+  }
+  if (solids) {
+    const long nk = n_[2];
+#pragma omp parallel for schedule(static)
+    for (long k = 0; k < nk; ++k)
+      for (int j = 0; j < n_[1]; ++j)
+        for (int i = 0; i < n_[0]; ++i) {
+          const double s = solids->value(origin_ + h_ * Vec3d(i + 0.5, j + 0.5, double(k) + 0.5));
+          solid_phi_[cell(i, j, int(k))] = float(s);
+          if (s < 0) type_[cell(i, j, int(k))] = kSolid;
+        }
+  }
+  // Faces on the domain walls or touching a solid cell carry no flow.
+  for (int a = 0; a < 3; ++a) {
+    const auto& d = fdims_[a];
+    for (int k = 0; k < d[2]; ++k)
+      for (int j = 0; j < d[1]; ++j)
+        for (int i = 0; i < d[0]; ++i) {
+          int c[3] = {i, j, k};
+          bool wall = c[a] == 0 || c[a] == n_[a];
+          if (!wall) {
+            int lo[3] = {i, j, k};
+            lo[a] -= 1;
+            wall = type_[cell(lo[0], lo[1], lo[2])] == kSolid || type_[cell(i, j, k)] == kSolid;
+          }
+          wall_[a][face_index(a, i, j, k)] = wall;
+        }
+  }
+  // The water, less whatever the solids take.
+  class WaterOutsideSolids final : public implicit::Node {
+   public:
+    WaterOutsideSolids(const implicit::Node& w, const implicit::Node* s) : w_(w), s_(s) {}
+    double value(const Vec3d& p) const override { return s_ ? std::max(w_.value(p), -s_->value(p)) : w_.value(p); }
+    bool is_distance_bound() const override { return w_.is_distance_bound() && (!s_ || s_->is_distance_bound()); }
+    std::optional<BoundingBox> bounds() const override { return w_.bounds(); }
+    std::string kind() const override { return "water"; }
+
+   private:
+    const implicit::Node& w_;
+    const implicit::Node* s_;
+  };
+  phi_.set_from(WaterOutsideSolids(water, solids), progress);
+  classify();
+  initial_volume_ = volume();
+  if (initial_volume_ <= 0) throw InvalidInput("there is no water inside the domain (outside the solids)");
+}
+
+// ---------------------------------------------------------------- sampling
+
+double Simulation::interpolate(int axis, const Vec3d& p) const {
+  const auto& d = fdims_[axis];
+  const Vec3d g = (p - origin_) / h_;
+  int c[3];
+  double t[3];
+  for (int e = 0; e < 3; ++e) {
+    const double x = std::clamp(g[e] - (e == axis ? 0.0 : 0.5), 0.0, double(d[e] - 1));
+    c[e] = std::min(int(x), d[e] - 2);
+    t[e] = x - c[e];
+  }
+  const std::vector<double>& u = u_[axis];
+  const std::size_t sx = 1, sy = std::size_t(d[0]), sz = std::size_t(d[0]) * d[1];
+  const std::size_t b = face_index(axis, c[0], c[1], c[2]);
+  const double x00 = u[b] + t[0] * (u[b + sx] - u[b]);
+  const double x10 = u[b + sy] + t[0] * (u[b + sy + sx] - u[b + sy]);
+  const double x01 = u[b + sz] + t[0] * (u[b + sz + sx] - u[b + sz]);
+  const double x11 = u[b + sz + sy] + t[0] * (u[b + sz + sy + sx] - u[b + sz + sy]);
+  const double y0 = x00 + t[1] * (x10 - x00), y1 = x01 + t[1] * (x11 - x01);
+  return y0 + t[2] * (y1 - y0);
+}
+
+Vec3d Simulation::velocity(const Vec3d& p) const { return {interpolate(0, p), interpolate(1, p), interpolate(2, p)}; }
+
+double Simulation::divergence(int i, int j, int k) const {
+  return (u_[0][face_index(0, i + 1, j, k)] - u_[0][face_index(0, i, j, k)] + u_[1][face_index(1, i, j + 1, k)] -
+          u_[1][face_index(1, i, j, k)] + u_[2][face_index(2, i, j, k + 1)] - u_[2][face_index(2, i, j, k)]) /
+         h_;
+}
+
+double Simulation::volume() const {
+  // A one-cell smeared Heaviside of −φ over the cells that are not solid.
+  double v = 0;
+  const long nk = n_[2];
+#pragma omp parallel for reduction(+ : v) schedule(static)
+  for (long k = 0; k < nk; ++k)
+    for (int j = 0; j < n_[1]; ++j)
+      for (int i = 0; i < n_[0]; ++i)
+        if (type_[cell(i, j, int(k))] != kSolid) v += std::clamp(0.5 - phi_.at(i, j, int(k)) / h_, 0.0, 1.0);
+  return v * h_ * h_ * h_;
+}
+
+double Simulation::max_fluid_speed() const {
+  double most = 0;
+  for (int k = 0; k < n_[2]; ++k)
+    for (int j = 0; j < n_[1]; ++j)
+      for (int i = 0; i < n_[0]; ++i)
+        if (type_[cell(i, j, k)] == kFluid) {
+          const Vec3d c(0.5 * (face(0, i, j, k) + face(0, i + 1, j, k)), 0.5 * (face(1, i, j, k) + face(1, i, j + 1, k)),
+                        0.5 * (face(2, i, j, k) + face(2, i, j, k + 1)));
+          most = std::max(most, c.norm());
+        }
+  return most;
+}
+
+bool Simulation::finite() const {
+  for (const auto& u : u_)
+    for (double x : u)
+      if (!std::isfinite(x)) return false;
+  for (int k = 0; k < n_[2]; ++k)
+    for (int j = 0; j < n_[1]; ++j)
+      for (int i = 0; i < n_[0]; ++i)
+        if (!std::isfinite(phi_.at(i, j, k))) return false;
+  return true;
+}
+
+double Simulation::stable_dt() const {
+  double most = 0;
+  for (const auto& u : u_)
+    for (double x : u) most = std::max(most, std::abs(x));
+  const double speed = std::sqrt(3.0) * most + std::sqrt(5 * h_ * settings_.gravity.norm());
+  return speed > 0 ? settings_.cfl * h_ / speed : 1e30;
+}
+
+// ---------------------------------------------------------------- the step
+
+void Simulation::classify() {
+  const long nk = n_[2];
+#pragma omp parallel for schedule(static)
+  for (long k = 0; k < nk; ++k)
+    for (int j = 0; j < n_[1]; ++j)
+      for (int i = 0; i < n_[0]; ++i) {
+        std::uint8_t& t = type_[cell(i, j, int(k))];
+        if (t != kSolid) t = phi_.at(i, j, int(k)) < 0 ? kFluid : kAir;
+      }
+}
+
+void Simulation::enforce_walls() {
+  for (int a = 0; a < 3; ++a) {
+    std::vector<double>& u = u_[a];
+    const std::vector<std::uint8_t>& w = wall_[a];
+    for (std::size_t f = 0; f < u.size(); ++f)
+      if (w[f]) u[f] = 0;
+  }
+}
+
+void Simulation::advect_velocity(double dt) {
+  for (int a = 0; a < 3; ++a) {
+    const auto d = fdims_[a];
+    spare_[a].resize(u_[a].size());
+    const long nk = d[2];
+#pragma omp parallel for schedule(static)
+    for (long k = 0; k < nk; ++k)
+      for (int j = 0; j < d[1]; ++j)
+        for (int i = 0; i < d[0]; ++i) {
+          Vec3d x = origin_ + h_ * Vec3d(i + 0.5, j + 0.5, double(k) + 0.5);
+          x[a] -= 0.5 * h_;
+          const Vec3d mid = x - 0.5 * dt * velocity(x);
+          spare_[a][face_index(a, i, j, int(k))] = interpolate(a, x - dt * velocity(mid));
+        }
+  }
+  std::swap(u_, spare_);
+}
+
+void Simulation::project() {
+  // Fluid cells in lexicographic order (the order MIC(0) factors in), with their fluid
+  // neighbours (−x, +x, −y, +y, −z, +z; −1 where not fluid) and diagonals.
+  std::vector<std::int32_t> index(type_.size(), -1);
+  std::vector<std::array<int, 3>> cells;
+  for (int k = 0; k < n_[2]; ++k)
+    for (int j = 0; j < n_[1]; ++j)
+      for (int i = 0; i < n_[0]; ++i)
+        if (type_[cell(i, j, k)] == kFluid) {
+          index[cell(i, j, k)] = std::int32_t(cells.size());
+          cells.push_back({i, j, k});
+        }
+  const long m = long(cells.size());
+  projection_ = {};
+  if (m == 0) return;
+  std::vector<std::array<std::int32_t, 6>> nbr(cells.size());
+  std::vector<double> diag(cells.size()), b(cells.size());
+  // Per face of a fluid cell towards air: 1/θ, the ghost-fluid weight (p = 0 at θ·h).
+  auto ghost = [&](int i, int j, int k, int ni, int nj, int nk) {
+    const double in = phi_.at(i, j, k), out = phi_.at(ni, nj, nk);
+    const double theta = out > in ? std::clamp(in / (in - out), 0.05, 1.0) : 1.0;
+    return 1.0 / theta;
+  };
+#pragma omp parallel for schedule(static)
+  for (long q = 0; q < m; ++q) {
+    const auto [i, j, k] = cells[std::size_t(q)];
+    double dsum = 0;
+    for (int dir = 0; dir < 6; ++dir) {
+      const int a = dir / 2, s = dir % 2;  // s = 1: the + side
+      int c[3] = {i, j, k};
+      int f[3] = {i, j, k};
+      c[a] += s ? 1 : -1;
+      f[a] += s;
+      nbr[std::size_t(q)][dir] = -1;
+      if (wall_[a][face_index(a, f[0], f[1], f[2])]) continue;
+      const std::uint8_t t = type_[cell(c[0], c[1], c[2])];
+      if (t == kFluid) {
+        nbr[std::size_t(q)][dir] = index[cell(c[0], c[1], c[2])];
+        dsum += 1;
+      } else {
+        dsum += ghost(i, j, k, c[0], c[1], c[2]);
+      }
+    }
+    diag[std::size_t(q)] = dsum;
+    b[std::size_t(q)] = target_ - divergence(i, j, k) * h_;
+  }
+  // MIC(0) (Bridson's tuning: τ = 0.97, σ = 0.25). The couplings are −1 between fluid cells.
+  std::vector<double> precon(cells.size());
+  constexpr double tau = 0.97, sigma = 0.25;
+  for (long q = 0; q < m; ++q) {
+    const auto& nb = nbr[std::size_t(q)];
+    double e = diag[std::size_t(q)];
+    for (int a = 0; a < 3; ++a) {
+      const std::int32_t lo = nb[2 * a];
+      if (lo < 0) continue;
+      const double p = precon[std::size_t(lo)];
+      // The lower neighbour's couplings along the two other axes, on their + side.
+      int others = 0;
+      for (int o = 0; o < 3; ++o)
+        if (o != a && nbr[std::size_t(lo)][2 * o + 1] >= 0) ++others;
+      e -= p * p * (1 + tau * others);
+    }
+    if (e < sigma * diag[std::size_t(q)]) e = diag[std::size_t(q)];
+    precon[std::size_t(q)] = e > 0 ? 1 / std::sqrt(e) : 0;
+  }
+  auto apply_precon = [&](const std::vector<double>& r, std::vector<double>& z) {
+    for (long q = 0; q < m; ++q) {
+      double t = r[std::size_t(q)];
+      for (int a = 0; a < 3; ++a)
+        if (const std::int32_t lo = nbr[std::size_t(q)][2 * a]; lo >= 0) t += precon[std::size_t(lo)] * z[std::size_t(lo)];
+      z[std::size_t(q)] = t * precon[std::size_t(q)];
+    }
+    for (long q = m - 1; q >= 0; --q) {
+      double up = 0;
+      for (int a = 0; a < 3; ++a)
+        if (const std::int32_t hi = nbr[std::size_t(q)][2 * a + 1]; hi >= 0) up += z[std::size_t(hi)];
+      z[std::size_t(q)] = (z[std::size_t(q)] + precon[std::size_t(q)] * up) * precon[std::size_t(q)];
+    }
+  };
+  auto apply_a = [&](const std::vector<double>& x, std::vector<double>& y) {
+#pragma omp parallel for schedule(static)
+    for (long q = 0; q < m; ++q) {
+      double v = diag[std::size_t(q)] * x[std::size_t(q)];
+      for (std::int32_t n : nbr[std::size_t(q)])
+        if (n >= 0) v -= x[std::size_t(n)];
+      y[std::size_t(q)] = v;
+    }
+  };
+  auto dot = [&](const std::vector<double>& x, const std::vector<double>& y) {
+    double s = 0;
+#pragma omp parallel for reduction(+ : s) schedule(static)
+    for (long q = 0; q < m; ++q) s += x[std::size_t(q)] * y[std::size_t(q)];
+    return s;
+  };
+  auto max_abs = [&](const std::vector<double>& x) {
+    double s = 0;
+    for (double v : x) s = std::max(s, std::abs(v));
+    return s;
+  };
+  // Preconditioned conjugate gradients from p = 0.
+  std::vector<double> p(cells.size(), 0.0), r = b, z(cells.size()), s(cells.size()), As(cells.size());
+  projection_.rhs = max_abs(r);
+  const double goal = settings_.tolerance * projection_.rhs;
+  double residual = projection_.rhs;
+  if (residual > 0) {
+    apply_precon(r, z);
+    s = z;
+    double rho = dot(z, r);
+    for (int it = 0; it < settings_.max_iterations && residual > goal; ++it) {
+      apply_a(s, As);
+      const double alpha = rho / dot(s, As);
+#pragma omp parallel for schedule(static)
+      for (long q = 0; q < m; ++q) {
+        p[std::size_t(q)] += alpha * s[std::size_t(q)];
+        r[std::size_t(q)] -= alpha * As[std::size_t(q)];
+      }
+      residual = max_abs(r);
+      projection_.iterations = it + 1;
+      if (residual <= goal) break;
+      apply_precon(r, z);
+      const double rho_new = dot(z, r);
+      const double beta = rho_new / rho;
+      rho = rho_new;
+#pragma omp parallel for schedule(static)
+      for (long q = 0; q < m; ++q) s[std::size_t(q)] = z[std::size_t(q)] + beta * s[std::size_t(q)];
+    }
+  }
+  projection_.residual = residual;
+  projection_.converged = residual <= goal;
+  // The update u −= ∇p over the faces of fluid cells (p scaled by Δt / (ρ h): no constants).
+  for (int a = 0; a < 3; ++a) {
+    const auto d = fdims_[a];
+    std::vector<double>& u = u_[a];
+    const long nk = d[2];
+#pragma omp parallel for schedule(static)
+    for (long k = 0; k < nk; ++k)
+      for (int j = 0; j < d[1]; ++j)
+        for (int i = 0; i < d[0]; ++i) {
+          const std::size_t f = face_index(a, i, j, int(k));
+          if (wall_[a][f]) continue;
+          int lo[3] = {i, j, int(k)};
+          lo[a] -= 1;
+          const std::int32_t ql = index[cell(lo[0], lo[1], lo[2])], qh = index[cell(i, j, int(k))];
+          if (ql < 0 && qh < 0) continue;
+          if (ql >= 0 && qh >= 0) {
+            u[f] -= p[std::size_t(qh)] - p[std::size_t(ql)];
+          } else if (ql >= 0) {  // fluid below, air above: ghost p_air = p (1 − 1/θ)
+            u[f] += p[std::size_t(ql)] * ghost(lo[0], lo[1], lo[2], i, j, int(k));
+          } else {
+            u[f] -= p[std::size_t(qh)] * ghost(i, j, int(k), lo[0], lo[1], lo[2]);
+          }
+        }
+  }
+}
+
+void Simulation::extrapolate(int layers) {
+  // Known: faces of fluid cells. Each layer gives the unknown faces next to known ones the
+  // average of those; faces beyond the last layer are set to rest.
+  for (int a = 0; a < 3; ++a) {
+    const auto d = fdims_[a];
+    std::vector<double>& u = u_[a];
+    std::vector<std::uint8_t> known(u.size(), 0);
+    for (int k = 0; k < d[2]; ++k)
+      for (int j = 0; j < d[1]; ++j)
+        for (int i = 0; i < d[0]; ++i) {
+          int lo[3] = {i, j, k};
+          lo[a] -= 1;
+          const bool hi_fluid = (a == 0 ? i : a == 1 ? j : k) < n_[a] && type_[cell(i, j, k)] == kFluid;
+          const bool lo_fluid = lo[a] >= 0 && type_[cell(lo[0], lo[1], lo[2])] == kFluid;
+          known[face_index(a, i, j, k)] = hi_fluid || lo_fluid || wall_[a][face_index(a, i, j, k)];
+        }
+    std::vector<std::size_t> front;
+    for (int layer = 0; layer < layers; ++layer) {
+      front.clear();
+      std::vector<double> value;
+      for (int k = 0; k < d[2]; ++k)
+        for (int j = 0; j < d[1]; ++j)
+          for (int i = 0; i < d[0]; ++i) {
+            const std::size_t f = face_index(a, i, j, k);
+            if (known[f]) continue;
+            double sum = 0;
+            int count = 0;
+            for (const auto& dir : kDirs) {
+              const int x = i + dir[0], y = j + dir[1], z = k + dir[2];
+              if (x < 0 || y < 0 || z < 0 || x >= d[0] || y >= d[1] || z >= d[2]) continue;
+              const std::size_t g = face_index(a, x, y, z);
+              if (known[g] == 1 && !wall_[a][g]) {
+                sum += u[g];
+                ++count;
+              }
+            }
+            if (count) {
+              front.push_back(f);
+              value.push_back(sum / count);
+            }
+          }
+      for (std::size_t q = 0; q < front.size(); ++q) {
+        u[front[q]] = value[q];
+        known[front[q]] = 1;
+      }
+      if (front.empty()) break;
+    }
+    for (std::size_t f = 0; f < u.size(); ++f)
+      if (!known[f]) u[f] = 0;
+  }
+  enforce_walls();
+}
+
+void Simulation::substep(double dt, Progress& progress, FrameReport* report) {
+  using clock = std::chrono::steady_clock;
+  FrameReport unused;
+  FrameReport& r = report ? *report : unused;
+  // 1. The free surface moves with the flow of the step's start.
+  const auto t0 = clock::now();
+  double most = 0;
+  for (const auto& u : u_)
+    for (double x : u) most = std::max(most, std::abs(x));
+  phi_.advect_step([this](const Vec3d& p) { return velocity(p); }, std::sqrt(3.0) * most, dt, progress);
+  classify();
+  r.surface_seconds += seconds_since(t0);
+  // 2. Self-advection, 3. gravity, 4. walls.
+  const auto t1 = clock::now();
+  advect_velocity(dt);
+  const Vec3d g = settings_.gravity * dt;
+  for (int a = 0; a < 3; ++a)
+    for (double& x : u_[a]) x += g[a];
+  enforce_walls();
+  r.advect_seconds += seconds_since(t1);
+  // 5. Projection, toward the divergence that restores the volume lost so far.
+  const auto t2 = clock::now();
+  target_ = 0;
+  if (settings_.volume_correction) {
+    const auto fluid_cells = std::count(type_.begin(), type_.end(), kFluid);
+    const double tau = dt;  // restore the loss within the next step
+    if (fluid_cells) target_ = (initial_volume_ - volume()) / (tau * double(fluid_cells) * h_ * h_);
+  }
+  project();
+  r.project_seconds += seconds_since(t2);
+  // 6. Velocities into the air, as deep as the next step can reach.
+  const auto t3 = clock::now();
+  extrapolate(int(std::ceil(settings_.cfl)) + 2);
+  r.advect_seconds += seconds_since(t3);
+  time_ += dt;
+  r.substeps += 1;
+  r.iterations += projection_.iterations;
+  r.max_step_iterations = std::max(r.max_step_iterations, projection_.iterations);
+  r.converged = r.converged && projection_.converged;
+  r.max_divergence = std::max(r.max_divergence, projection_.residual / h_);
+}
+
+FrameReport Simulation::advance_frame(Progress& progress) {
+  FrameReport r;
+  const auto t0 = std::chrono::steady_clock::now();
+  const double frame_dt = 1 / settings_.fps;
+  double left = frame_dt;
+  while (left > 1e-9 * frame_dt) {
+    progress.update("simulate", 1 - left / frame_dt);
+    double dt = std::min(left, stable_dt());
+    if (left - dt < 0.25 * dt) dt = left;  // no sliver of a step at the frame's end
+    substep(dt, progress, &r);
+    left -= dt;
+  }
+  r.time = time_;
+  r.volume = volume();
+  r.volume_change = (r.volume - initial_volume_) / initial_volume_;
+  r.fluid_cells = int(std::count(type_.begin(), type_.end(), kFluid));
+  r.max_speed = max_fluid_speed();
+  r.seconds = seconds_since(t0);
+  return r;
+}
+
+// ---------------------------------------------------------------- output
+
+Mesh Simulation::surface(Progress& progress) const {
+  // φ at the cell centres with a ring of cells around the domain, the water cut by the
+  // solids; outside the walls the value mirrors the last cell's, so a surface that meets a
+  // wall closes on it (the zero crossing falls half a cell out, on the wall).
+  implicit::Grid g;
+  g.spacing = h_;
+  g.origin = origin_ - Vec3d::Constant(0.5 * h_);
+  g.samples = {n_[0] + 2, n_[1] + 2, n_[2] + 2};
+  std::vector<float> values(g.num_samples());
+  const float tiny = float(1e-3 * h_);
+  const long nk = g.samples[2];
+#pragma omp parallel for schedule(static)
+  for (long k = 0; k < nk; ++k)
+    for (int j = 0; j < g.samples[1]; ++j)
+      for (int i = 0; i < g.samples[0]; ++i) {
+        const int c[3] = {std::clamp(i - 1, 0, n_[0] - 1), std::clamp(j - 1, 0, n_[1] - 1), std::clamp(int(k) - 1, 0, n_[2] - 1)};
+        float v = std::max(phi_.at(c[0], c[1], c[2]), -solid_phi_[cell(c[0], c[1], c[2])]);
+        const bool outside = i == 0 || j == 0 || k == 0 || i == g.samples[0] - 1 || j == g.samples[1] - 1 || k == g.samples[2] - 1;
+        if (outside) v = std::max(std::abs(v), tiny);
+        values[(std::size_t(k) * g.samples[1] + j) * g.samples[0] + i] = v;
+      }
+  return implicit::marching_cubes(values.data(), g, 0.0, progress);
+}
+
+}  // namespace facet::fluid
