@@ -365,6 +365,14 @@ Mesh read_gltf(std::string_view data, const std::string& name, bool binary, cons
   std::vector<Vec3f> normals;
   std::vector<Vec2f> texcoords;
   std::vector<Vec4f> colors;
+  // Frames of an animation Facet wrote (fluid results): the last frame alone is the mesh.
+  auto frame_of = [&](const tinygltf::Node& node) {
+    if (!node.extras.IsObject() || !node.extras.Has("facet")) return -1;
+    const tinygltf::Value& f = node.extras.Get("facet");
+    return f.IsObject() && f.Has("frame") && f.Get("frame").IsInt() ? f.Get("frame").GetNumberAsInt() : -1;
+  };
+  int last_frame = -1;
+  for (const auto& node : model.nodes) last_frame = std::max(last_frame, frame_of(node));
   std::vector<bool> on_stack(model.nodes.size(), false);
   std::function<void(int, const Eigen::Matrix4d&, int)> visit = [&](int ni, const Eigen::Matrix4d& parent, int depth) {
     if (ni < 0 || static_cast<std::size_t>(ni) >= model.nodes.size()) r.fail("a scene refers to a missing node");
@@ -377,7 +385,12 @@ Mesh read_gltf(std::string_view data, const std::string& name, bool binary, cons
       on_stack[ni] = false;
       return;
     }
-    const Eigen::Matrix4d world = parent * node_matrix(node);
+    const int frame = frame_of(node);
+    if (frame >= 0 && frame != last_frame) {
+      on_stack[ni] = false;
+      return;
+    }
+    const Eigen::Matrix4d world = frame >= 0 ? parent : Eigen::Matrix4d(parent * node_matrix(node));
     if (node.mesh >= 0) {
       if (static_cast<std::size_t>(node.mesh) >= model.meshes.size()) r.fail("a node refers to a missing mesh");
       const Eigen::Matrix3d lin = world.topLeftCorner<3, 3>();
@@ -581,6 +594,36 @@ void write_plain_primitive(Writer& w, const Mesh& m, json& prim) {
   prim["indices"] = w.add_accessor({{"bufferView", view}, {"componentType", kUInt}, {"count", m.corners.size()}, {"type", "SCALAR"}});
 }
 
+// One animation "frames" with a STEP scale channel per frame node: scale 1 while the frame
+// is shown, 0 otherwise. Every channel ends at the last frame's end, so the clip's duration
+// is the whole sequence and a frame is shown at every time of it.
+void add_frame_animation(Writer& w, const std::vector<std::pair<int, const SceneNode*>>& frames) {
+  double end = 0;
+  for (const auto& [index, node] : frames) end = std::max(end, node->shown_until);
+  json animation = {{"name", "frames"}, {"channels", json::array()}, {"samplers", json::array()}};
+  for (const auto& [index, node] : frames) {
+    std::vector<float> times;
+    std::vector<Vec3f> scales;
+    auto key = [&](double t, float s) {
+      if (!times.empty() && float(t) <= times.back()) return;
+      times.push_back(float(t));
+      scales.push_back(Vec3f::Constant(s));
+    };
+    key(0, node->shown_from <= 0 ? 1.f : 0.f);
+    key(node->shown_from, 1.f);
+    if (node->shown_until < end) key(node->shown_until, 0.f);
+    key(end, node->shown_until < end ? 0.f : 1.f);
+    const int input_view = w.add_view(times.data(), times.size() * sizeof(float), 0);
+    const int input = w.add_accessor({{"bufferView", input_view}, {"componentType", kFloat}, {"count", times.size()},
+                                      {"type", "SCALAR"}, {"min", {times.front()}}, {"max", {times.back()}}});
+    const int output_view = w.add_view(scales.data(), scales.size() * sizeof(Vec3f), 0);
+    const int output = w.add_accessor({{"bufferView", output_view}, {"componentType", kFloat}, {"count", scales.size()}, {"type", "VEC3"}});
+    animation["samplers"].push_back({{"input", input}, {"output", output}, {"interpolation", "STEP"}});
+    animation["channels"].push_back({{"sampler", animation["samplers"].size() - 1}, {"target", {{"node", index}, {"path", "scale"}}}});
+  }
+  w.doc["animations"] = json::array({animation});
+}
+
 }  // namespace
 
 std::string write_gltf(const std::vector<SceneNode>& nodes, const WriteOptions& options, bool binary) {
@@ -601,6 +644,7 @@ std::string write_gltf(const std::vector<SceneNode>& nodes, const WriteOptions& 
   w.doc["bufferViews"] = json::array();
   w.doc["accessors"] = json::array();
   bool used_draco = false;
+  std::vector<std::pair<int, const SceneNode*>> frames;  // animated nodes: glTF node index, node
   for (const SceneNode& node : nodes) {
   const Mesh& mesh = *node.mesh;
   const int material = node.overlay ? 1 : 0;
@@ -654,8 +698,14 @@ std::string write_gltf(const std::vector<SceneNode>& nodes, const WriteOptions& 
   w.doc["meshes"].push_back({{"primitives", primitives}, {"name", node.name}});
   w.doc["nodes"].push_back({{"mesh", w.doc["meshes"].size() - 1}, {"name", node.name}});
   if (node.overlay) w.doc["nodes"].back()["extras"] = {{"facet", {{"overlay", true}}}};
+  if (node.frame >= 0) {
+    w.doc["nodes"].back()["extras"] = {{"facet", {{"frame", node.frame}}}};
+    if (node.shown_from > 0) w.doc["nodes"].back()["scale"] = {0.0, 0.0, 0.0};  // as at time 0
+    frames.push_back({int(w.doc["nodes"].size() - 1), &node});
+  }
   w.doc["scenes"][0]["nodes"].push_back(w.doc["nodes"].size() - 1);
   }
+  if (!frames.empty()) add_frame_animation(w, frames);
   if (w.doc["materials"].size() > 1 && std::none_of(nodes.begin(), nodes.end(), [](const SceneNode& n) { return n.overlay; }))
     w.doc["materials"].erase(1);  // unused materials draw a validator warning
   if (used_draco) {

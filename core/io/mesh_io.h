@@ -54,6 +54,12 @@ struct SceneNode {
   std::string name;
   const Mesh* mesh = nullptr;
   bool overlay = false;  //!< drawn with a translucent material (e.g. error ellipsoids)
+  //! A frame of an animation (glTF only): the node is shown (scale 1) from `shown_from`
+  //! until `shown_until` seconds of the scene's one animation and hidden (scale 0) at other
+  //! times, by a STEP-interpolated scale channel, so the frames play in turn. The node's
+  //! extras carry {"facet": {"frame": frame}}; a reader keeps the last frame alone.
+  int frame = -1;
+  double shown_from = 0, shown_until = 0;
 };
 
 //! Encodes a mesh in `format` and returns the bytes.

@@ -47,6 +47,8 @@ const char* kUsage =
     "                                             mesh an implicit scene (CSG, blends) by marching cubes\n"
     "  facet levelset SPEC.json OUT [--resolution N]\n"
     "                                             level-set operations on a scene's distance grid\n"
+    "  facet fluid   SCENE.json OUT.glb [--frames N] [--resolution N]\n"
+    "                                             water with a free surface, one mesh per frame, animated\n"
     "  facet job-types [--json]                   list job types and their parameter schemas\n"
     "  facet version\n"
     "\n"
@@ -133,10 +135,10 @@ Args parse_args(int argc, char** argv, int first) {
       const double d = number(s, value());
       if (d != std::floor(d)) throw UsageError(s + " needs a whole number");
       a.params["resolution"] = static_cast<long long>(d);
-    } else if (s == "--levels") {
+    } else if (s == "--levels" || s == "--frames") {
       const double d = number(s, value());
       if (d != std::floor(d)) throw UsageError(s + " needs a whole number");
-      a.params["levels"] = static_cast<long long>(d);
+      a.params[s.substr(2)] = static_cast<long long>(d);
     } else if (s == "--fov" || s == "--aspect" || s == "--near" || s == "--far") {
       a.params[s == "--fov" ? "fov_deg" : s.substr(2)] = number(s, value());
     } else if (s == "--viewport") {
@@ -339,6 +341,21 @@ int cmd_levelset(Args a) {
   return execute(doc, a.positional[0], std::filesystem::path(a.positional[0]).parent_path(), a, false);
 }
 
+// `facet fluid SCENE.json OUT.glb`: the file holds the fluid job's params (domain, fluid,
+// solids, ...) or the whole job; --frames and --resolution override it.
+int cmd_fluid(Args a) {
+  if (a.positional.size() != 2) throw UsageError("fluid needs SCENE.json and OUT.glb");
+  json doc = read_spec(a.positional[0], "fluid");
+  if (a.params.contains("levels")) throw UsageError("fluid takes --frames and --resolution, not --levels");
+  if (a.params.contains("frames")) doc["params"]["frames"] = a.params["frames"];
+  if (a.params.contains("resolution")) {
+    if (!doc["params"].contains("domain") || !doc["params"]["domain"].is_object()) doc["params"]["domain"] = json::object();
+    doc["params"]["domain"]["resolution"] = a.params["resolution"];
+  }
+  a.out = a.positional[1];
+  return execute(doc, a.positional[0], std::filesystem::path(a.positional[0]).parent_path(), a, false);
+}
+
 int cmd_job_types(const Args& a) {
   const auto& types = jobs::JobRegistry::builtin().types();
   if (a.json) {
@@ -384,6 +401,7 @@ int main(int argc, char** argv) {
     if (cmd == "curve") return cmd_curve(a);
     if (cmd == "implicit") return cmd_implicit(a);
     if (cmd == "levelset") return cmd_levelset(a);
+    if (cmd == "fluid") return cmd_fluid(a);
     if (cmd == "job-types") return cmd_job_types(a);
     throw UsageError("unknown command '" + cmd + "' (try facet --help)");
   } catch (const Cancelled&) {

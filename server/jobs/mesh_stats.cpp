@@ -1,3 +1,5 @@
+#include <cstdio>
+
 #include "core/analysis/topology.h"
 #include "core/mesh/halfedge_mesh.h"
 #include "core/mesh/mesh_ops.h"
@@ -20,7 +22,16 @@ json mesh_stats(const Mesh& mesh) {
 }
 
 std::string encode_result(const JobResult& result, io::Format format, const std::string& extras_json) {
-  std::vector<io::SceneNode> nodes = {{"facet", &*result.mesh, false}};
+  std::vector<io::SceneNode> nodes;
+  if (!result.frames.empty() && (format == io::Format::Glb || format == io::Format::Gltf)) {
+    for (std::size_t k = 0; k < result.frames.size(); ++k) {
+      char name[32];
+      std::snprintf(name, sizeof name, "frame %04zu", k);
+      nodes.push_back({name, &result.frames[k], false, int(k), double(k) / result.fps, double(k + 1) / result.fps});
+    }
+  } else {
+    nodes.push_back({"facet", &*result.mesh, false});
+  }
   for (const auto& [name, mesh] : result.overlays) nodes.push_back({name, &mesh, true});
   io::WriteOptions w = result.write;
   w.extras_json = extras_json;

@@ -20,6 +20,7 @@ const JobRegistry& JobRegistry::builtin() {
     register_curve_job(r);
     register_implicit_job(r);
     register_levelset_job(r);
+    register_fluid_job(r);
     return r;
   }();
   return registry;

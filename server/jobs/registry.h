@@ -21,6 +21,10 @@ struct JobResult {
   std::optional<Mesh> mesh;  //!< the result mesh, if the job makes one
   //! Further nodes of the result scene (glTF only), drawn as translucent overlays.
   std::vector<std::pair<std::string, Mesh>> overlays;
+  //! An animation's frames (glTF: one node each, shown in turn at `fps`); `mesh` then holds
+  //! the last frame, which formats without animation get.
+  std::vector<Mesh> frames;
+  double fps = 0;
   json report = json::object();
   io::WriteOptions write;    //!< how the result mesh is to be encoded
 };
@@ -104,5 +108,6 @@ void register_subdivide_job(JobRegistry& registry);
 void register_curve_job(JobRegistry& registry);
 void register_implicit_job(JobRegistry& registry);
 void register_levelset_job(JobRegistry& registry);
+void register_fluid_job(JobRegistry& registry);
 
 }  // namespace facet::jobs
