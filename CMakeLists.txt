@@ -92,6 +92,7 @@ add_library(facet_jobs STATIC
   server/jobs/scene_json.cpp
   server/jobs/implicit_job.cpp
   server/jobs/levelset_job.cpp
+  server/jobs/fluid_job.cpp
 )
 target_link_libraries(facet_jobs PUBLIC facet_core facet_io nlohmann_json::nlohmann_json PRIVATE OpenMP::OpenMP_CXX)
 target_compile_definitions(facet_jobs PUBLIC FACET_VERSION="${PROJECT_VERSION}")

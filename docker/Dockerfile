@@ -29,6 +29,7 @@ RUN apt-get update \
  && chown facet:facet /data
 COPY --from=build /src/build/facet /usr/bin/facet
 COPY proto /usr/share/facet/proto
+COPY examples /usr/share/facet/examples
 # The page and the parts of three.js and lil-gui it imports (web/node_modules from `npm ci`
 # in web/, which scripts/install-deps runs; .dockerignore lets only those files in).
 COPY web /usr/share/facet/web

@@ -222,7 +222,7 @@ void Simulation::advect_velocity(double dt) {
   std::swap(u_, spare_);
 }
 
-void Simulation::project() {
+void Simulation::project(const Progress& progress) {
   // Fluid cells in lexicographic order (the order MIC(0) factors in), with their fluid
   // neighbours (−x, +x, −y, +y, −z, +z; −1 where not fluid) and diagonals.
   std::vector<std::int32_t> index(type_.size(), -1);
@@ -331,6 +331,7 @@ void Simulation::project() {
     s = z;
     double rho = dot(z, r);
     for (int it = 0; it < settings_.max_iterations && residual > goal; ++it) {
+      if (it % 8 == 7) progress.check();
       apply_a(s, As);
       const double alpha = rho / dot(s, As);
 #pragma omp parallel for schedule(static)
@@ -443,6 +444,7 @@ void Simulation::substep(double dt, Progress& progress, FrameReport* report) {
   classify();
   r.surface_seconds += seconds_since(t0);
   // 2. Self-advection, 3. gravity, 4. walls.
+  progress.check();
   const auto t1 = clock::now();
   advect_velocity(dt);
   const Vec3d g = settings_.gravity * dt;
@@ -458,7 +460,8 @@ void Simulation::substep(double dt, Progress& progress, FrameReport* report) {
     const double tau = dt;  // restore the loss within the next step
     if (fluid_cells) target_ = (initial_volume_ - volume()) / (tau * double(fluid_cells) * h_ * h_);
   }
-  project();
+  progress.check();
+  project(progress);
   r.project_seconds += seconds_since(t2);
   // 6. Velocities into the air, as deep as the next step can reach.
   const auto t3 = clock::now();

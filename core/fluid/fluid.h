@@ -121,7 +121,7 @@ class Simulation {
   void classify();
   void enforce_walls();
   void advect_velocity(double dt);
-  void project();
+  void project(const Progress& progress);
   void extrapolate(int layers);
 
   Settings settings_;

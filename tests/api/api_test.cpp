@@ -363,6 +363,41 @@ TEST(Api, LevelsetJob) {
                  422, "grid of");
 }
 
+TEST(Api, FluidJob) {
+  TestServer s("fluid");
+  const json water = {{"op", "box"}, {"min", {0, 0, 0}}, {"max", {0.4, 0.5, 1}}};
+  const json params = {{"domain", {{"resolution", 16}}}, {"fluid", water}, {"frames", 6},
+                       {"solids", {{"op", "sphere"}, {"center", {0.7, 0.1, 0.5}}, {"radius", 0.15}}}};
+  json done = submit(*s.client, {{"type", "fluid"}, {"params", params}}, "?wait=60");
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  const json& rep = done["result"]["report"];
+  ASSERT_EQ(rep["per_frame"].size(), 6u);
+  EXPECT_EQ(rep["cells"], json::array({16, 16, 16}));
+  EXPECT_GT(rep["per_frame"][5]["substeps"].get<int>(), 0);
+  const std::string id = done["id"];
+  // The GLB holds every frame; a format without animation gets the last one.
+  auto glb = s.client->Get(("/v1/jobs/" + id + "/result").c_str());
+  ASSERT_EQ(glb->status, 200);
+  EXPECT_NE(glb->body.find("\"animations\""), std::string::npos);
+  const Mesh last = io::read_mesh(s.client->Get(("/v1/jobs/" + id + "/result?format=obj").c_str())->body, io::Format::Obj, "f.obj");
+  EXPECT_EQ(last.num_faces(), rep["per_frame"][5]["triangles"].get<std::size_t>());
+  // Bad parameters name their field; a grid over the cell limit is refused before it runs.
+  auto bad = s.client->Post("/v1/jobs", json{{"type", "fluid"}, {"params", {{"fluid", {{"op", "blob"}}}}}}.dump(), "application/json");
+  expect_problem(bad, 400, "/params/fluid/op");
+  expect_problem(s.client->Post("/v1/jobs", json{{"type", "fluid"}, {"params", json::object()}}.dump(), "application/json"), 400, "/params/fluid");
+  expect_problem(s.client->Post("/v1/jobs", json{{"type", "fluid"}, {"params", {{"fluid", water}, {"domain", {{"resolution", 1024}}}}}}.dump(),
+                                "application/json"),
+                 422, "grid of");
+  // A long simulation is cancelled within a second.
+  const json long_job = submit(*s.client, {{"type", "fluid"}, {"params", {{"fluid", water}, {"domain", {{"resolution", 32}}}, {"frames", 5000}}}});
+  wait_running(*s.client, long_job["id"]);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto t0 = Clock::now();
+  ASSERT_EQ(s.client->Delete(("/v1/jobs/" + long_job["id"].get<std::string>()).c_str())->status, 202);
+  EXPECT_EQ(wait_for(*s.client, long_job["id"], 5)["status"], "cancelled");
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 1.0);
+}
+
 TEST(Api, CancelQueuedAndRunningJobs) {
   http::ServerOptions o;
   o.workers = 1;

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <unistd.h>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -265,6 +266,57 @@ TEST(Cli, LevelsetOperationsOnASceneGrid) {
                  " " + output_path("l.glb")),
              "/params/operations/0/velocity: is required");
   EXPECT_FALSE(std::filesystem::exists(output_path("l.glb")));
+}
+
+// The JSON chunk of a GLB file.
+json glb_json(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0) return nullptr;
+  std::uint32_t length = 0;
+  std::memcpy(&length, bytes.data() + 12, 4);
+  return json::parse(bytes.substr(20, length));
+}
+
+TEST(Cli, FluidExamplesPlayAsOneMeshPerFrame) {
+  // Every shipped scene, short and coarse: finite reports, one node and mesh per frame, an
+  // animation whose keys fall on the frames' times, and the last frame as the static mesh.
+  const int frames = 12;
+  for (const char* name : {"dam-break", "drop", "obstacle"}) {
+    SCOPED_TRACE(name);
+    const std::string out = output_path(std::string("fluid_") + name + ".glb");
+    CliRun r = run("fluid " + std::string(FACET_SOURCE_DIR) + "/examples/fluid/" + name + ".json " + out +
+                   " --frames " + std::to_string(frames) + " --resolution 24 --json --quiet");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const json rep = json::parse(r.out)["result"]["report"];
+    ASSERT_EQ(rep["per_frame"].size(), std::size_t(frames));
+    for (const json& f : rep["per_frame"])
+      for (const char* key : {"volume", "max_divergence", "max_speed", "time"}) ASSERT_TRUE(f[key].is_number()) << f.dump();  // NaN dumps as null
+    EXPECT_EQ(rep["converged"], true);
+    EXPECT_LT(std::abs(rep["largest_volume_change"].get<double>()), 0.05);
+    const json doc = glb_json(out);
+    ASSERT_TRUE(doc.is_object());
+    ASSERT_EQ(doc["nodes"].size(), std::size_t(frames));
+    ASSERT_EQ(doc["meshes"].size(), std::size_t(frames));
+    for (int k = 0; k < frames; ++k) EXPECT_EQ(doc["nodes"][k]["extras"]["facet"]["frame"], k);
+    ASSERT_EQ(doc["animations"].size(), 1u);
+    const json& anim = doc["animations"][0];
+    ASSERT_EQ(anim["channels"].size(), std::size_t(frames));
+    const double fps = rep["fps"];
+    for (int k = 0; k < frames; ++k) {
+      const json& sampler = anim["samplers"][anim["channels"][k]["sampler"].get<int>()];
+      EXPECT_EQ(sampler["interpolation"], "STEP");
+      EXPECT_EQ(anim["channels"][k]["target"]["path"], "scale");
+      EXPECT_NEAR(doc["accessors"][sampler["input"].get<int>()]["max"][0].get<double>(), frames / fps, 1e-5);
+    }
+    CliRun info = run("info " + out + " --json");
+    ASSERT_EQ(info.status, 0) << info.err;
+    EXPECT_EQ(json::parse(info.out)["result"]["report"]["faces"], rep["per_frame"].back()["triangles"]);
+  }
+  expect_bad(run("fluid " + write_temp("bad_fluid.json", R"({"domain": {"max": [1, 0.05, 1], "resolution": 16}, "fluid": {"op": "sphere", "radius": 0.3}})") +
+                 " " + output_path("f.glb")),
+             "/params/domain/resolution");
+  EXPECT_FALSE(std::filesystem::exists(output_path("f.glb")));
 }
 
 TEST(Cli, UsageAndJobErrors) {
