@@ -1,6 +1,6 @@
 // The web page in a real browser (Debian's chromium, driven by playwright-core) against a
 // real `facet serve`: upload, decimate, implicit presets, subdivision with the view's camera,
-// cancel, errors next to their fields, downloads, shareable links, and no console errors or
+// cancelling a long fluid job, fluid playback, errors next to their fields, downloads, shareable links, and no console errors or
 // failed requests on the way. Screenshots go to build/test-output/page/.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
@@ -281,15 +281,12 @@ test('an implicit preset and subdivisions, adaptive with the view\'s camera', as
   await close();
 });
 
-test('a long job is cancelled from the page', async () => {
+test('a long fluid job is cancelled from the page', async () => {
   const { page, close } = await openPage();
-  await chooseJob(page, 'implicit');
-  await page.fill('[name="/params/scene"]', JSON.stringify({ op: 'gyroid', scale: 6 }));
-  await page.fill('[name="/params/resolution"]', '400');
-  for (let i = 0; i < 3; i++) {
-    await page.fill(`[name="/params/bounds/min/${i}"]`, '-3');
-    await page.fill(`[name="/params/bounds/max/${i}"]`, '3');
-  }
+  await chooseJob(page, 'fluid');
+  await page.selectOption('#preset', { label: 'A drop into a pool' });
+  await page.fill('[name="/params/domain/resolution"]', '64');
+  await page.fill('[name="/params/frames"]', '5000');
   await page.click('#run');
   await page.waitForFunction(() => document.querySelector('#progress').value > 0, null, { timeout: 60000 });
   const t0 = Date.now();
@@ -334,43 +331,29 @@ test('bad input shows the server\'s error where it belongs', async () => {
   await close();
 });
 
-test('the animation controls play and scrub an animated glTF', async () => {
-  // Fluid results are one node per frame shown in turn by a step animation; this glTF is the
-  // same shape, made here: two triangles, each visible (scale 1) during its half of 1 s.
-  const tri = new Float32Array([0, 0, 0, 1, 0, 0, 0, 1, 0]);
-  const times = new Float32Array([0, 0.5, 1]);
-  const on = new Float32Array([1, 1, 1, 0, 0, 0, 0, 0, 0]);
-  const off = new Float32Array([0, 0, 0, 1, 1, 1, 1, 1, 1]);
-  const bin = Buffer.concat([tri, times, on, off].map((a) => Buffer.from(a.buffer)));
-  const gltf = {
-    asset: { version: '2.0' }, scene: 0, scenes: [{ nodes: [0, 1] }],
-    nodes: [{ mesh: 0 }, { mesh: 0, translation: [2, 0, 0], scale: [0, 0, 0] }],
-    meshes: [{ primitives: [{ attributes: { POSITION: 0 } }] }],
-    buffers: [{ byteLength: bin.length, uri: `data:application/octet-stream;base64,${bin.toString('base64')}` }],
-    bufferViews: [{ buffer: 0, byteOffset: 0, byteLength: 36 }, { buffer: 0, byteOffset: 36, byteLength: 12 },
-      { buffer: 0, byteOffset: 48, byteLength: 36 }, { buffer: 0, byteOffset: 84, byteLength: 36 }],
-    accessors: [{ bufferView: 0, componentType: 5126, count: 3, type: 'VEC3', min: [0, 0, 0], max: [1, 1, 0] },
-      { bufferView: 1, componentType: 5126, count: 3, type: 'SCALAR', min: [0], max: [1] },
-      { bufferView: 2, componentType: 5126, count: 3, type: 'VEC3' }, { bufferView: 3, componentType: 5126, count: 3, type: 'VEC3' }],
-    animations: [{ channels: [{ sampler: 0, target: { node: 0, path: 'scale' } }, { sampler: 1, target: { node: 1, path: 'scale' } }],
-      samplers: [{ input: 1, output: 2, interpolation: 'STEP' }, { input: 1, output: 3, interpolation: 'STEP' }] }],
-  };
+test('a fluid preset plays its frames in turn', async () => {
+  // The result is one node per frame, each shown during its 1/fps slot by a STEP animation.
   const { page, close } = await openPage();
-  await page.evaluate(async (text) => {
-    await window.facet.viewer.load(new TextEncoder().encode(text));
-    window.facet.updateViewerControls();
-  }, JSON.stringify(gltf));
+  await chooseJob(page, 'fluid');
+  await page.selectOption('#preset', { label: 'Dam break in a tank' });
+  await page.fill('[name="/params/domain/resolution"]', '32');
+  await page.fill('[name="/params/frames"]', '15');
+  assert.equal(await runJob(page), 'succeeded');
   assert.equal(await page.isVisible('#animation'), true);
-  const scales = () => page.evaluate(() => {
-    const s = window.facet.viewer.gltf.scene;
-    return s.children.map((c) => c.scale.x);
+  assert.ok(Math.abs(await page.evaluate(() => window.facet.viewer.duration) - 0.5) < 1e-3, '15 frames at 30 fps');
+  const shown = () => page.evaluate(() => {
+    const frames = [];  // the nodes' extras.facet.frame, in three's userData
+    window.facet.viewer.gltf.scene.traverse((o) => { if (o.userData.facet && o.scale.x > 0) frames.push(o.userData.facet.frame); });
+    return frames;
   });
-  await page.fill('#scrub', '0.75');
+  await page.fill('#scrub', '0.5');  // a fraction of the clip: 0.25 s
   await page.dispatchEvent('#scrub', 'input');
-  assert.deepEqual(await scales(), [0, 1], 'second frame shown at 0.75 s');
+  assert.deepEqual(await shown(), [7], 'one frame at a time, the one of 0.25 s');
+  assert.ok(await canvasVariance(page) > 50);
+  await screenshot(page, 'fluid.png');
   await page.click('#play');
   assert.equal(await page.textContent('#play'), 'Pause');
-  await page.waitForFunction(() => window.facet.viewer.time < 0.5 || window.facet.viewer.time > 0.8, null, { timeout: 10000 });
+  await page.waitForFunction(() => Math.abs(window.facet.viewer.time - 0.25) > 0.1, null, { timeout: 10000 });
   await page.click('#play');
   assert.equal(await page.textContent('#play'), 'Play');
   await close();

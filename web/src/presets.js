@@ -82,6 +82,33 @@ export const PRESETS = {
       },
     },
   ],
+  // The scenes of examples/fluid/ (README).
+  fluid: [
+    {
+      name: 'Dam break in a tank',
+      params: {
+        domain: { min: [0, 0, 0], max: [2, 1, 0.5], resolution: 64 }, frames: 100, fps: 30,
+        fluid: { op: 'box', min: [0, 0, 0], max: [0.5, 0.6, 0.5] },
+      },
+    },
+    {
+      name: 'A drop into a pool',
+      params: {
+        domain: { min: [0, 0, 0], max: [1, 1, 1], resolution: 48 }, frames: 60, fps: 30,
+        fluid: { op: 'union', children: [
+          { op: 'box', min: [0, 0, 0], max: [1, 0.3, 1] },
+          { op: 'sphere', center: [0.5, 0.72, 0.5], radius: 0.12 }] },
+      },
+    },
+    {
+      name: 'Dam break around a pillar',
+      params: {
+        domain: { min: [0, 0, 0], max: [2, 1, 1], resolution: 48 }, frames: 75, fps: 30,
+        fluid: { op: 'box', min: [0, 0, 0], max: [0.45, 0.7, 1] },
+        solids: { op: 'cylinder', center: [1.1, 0.5, 0.5], axis: [0, 1, 0], radius: 0.16, height: 1.2 },
+      },
+    },
+  ],
   curve: [
     { name: 'B-spline tube', params: { kind: 'bspline', points: [[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1], [0, 1, 1], [0, 0, 1]], tube_radius: 0.05 } },
     { name: 'Cubic Bézier by subdivision', params: { kind: 'bezier', points: [[0, 0, 0], [1, 2, 0], [3, 2, 0], [4, 0, 1]], method: 'subdivide', levels: 5 } },
