@@ -32,3 +32,8 @@ find_package(OpenMP REQUIRED)
 add_executable(implicit_bench implicit_bench.cpp)
 target_include_directories(implicit_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(implicit_bench PRIVATE facet_core nlohmann_json::nlohmann_json ${OPENVDB_LIB} ${TBB_LIB} ${IMATH_LIB} OpenMP::OpenMP_CXX)
+
+# The fluid solver on its own (no packaged peer).
+add_executable(fluid_bench fluid_bench.cpp)
+target_include_directories(fluid_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(fluid_bench PRIVATE facet_core)

@@ -1,0 +1,66 @@
+// The fluid solver's cost: per-step time split into advection (velocity self-advection and
+// extrapolation), pressure projection and surface tracking, solver iterations per step and
+// cells·steps per second, for the dam break in a unit cube (water [0,0.4]×[0,0.6]×[0,1]) at
+// 32³, 64³ and 128³; and the goal's run, 100 frames at 30 fps at 64³. No peer library: no
+// grid water solver is packaged in Debian (Mantaflow, Houdini and the like are not).
+//
+// Prints a markdown table (scripts/bench puts it in bench/RESULTS.md).
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+
+#include "core/fluid/fluid.h"
+
+using namespace facet;
+
+namespace {
+
+struct Row {
+  int resolution = 0, frames = 0;
+  long long cells = 0;
+  fluid::FrameReport total;
+  double wall = 0, largest_change = 0;
+};
+
+Row run(int resolution, int frames) {
+  fluid::Settings s;
+  s.domain = {Vec3d::Zero(), Vec3d::Ones()};
+  s.resolution = resolution;
+  Progress p;
+  const auto water = implicit::box({0, 0, 0}, {0.4, 0.6, 1});
+  const auto t0 = std::chrono::steady_clock::now();
+  fluid::Simulation sim(s, *water, nullptr, p);
+  Row r;
+  r.resolution = resolution;
+  r.frames = frames;
+  r.cells = (long long)resolution * resolution * resolution;
+  for (int f = 1; f < frames; ++f) {
+    const fluid::FrameReport fr = sim.advance_frame(p);
+    sim.surface(p);  // each frame is meshed, as the job does
+    r.total.substeps += fr.substeps;
+    r.total.iterations += fr.iterations;
+    r.total.advect_seconds += fr.advect_seconds;
+    r.total.project_seconds += fr.project_seconds;
+    r.total.surface_seconds += fr.surface_seconds;
+    r.largest_change = std::max(r.largest_change, std::abs(fr.volume_change));
+  }
+  r.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int big_frames = argc > 1 ? std::atoi(argv[1]) : 4;
+  std::printf("| grid | frames | steps | advection ms/step | projection ms/step | surface ms/step | CG iterations/step | cells·steps/s | wall s (with meshing) | largest volume change |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const auto [res, frames] : {std::pair{32, 100}, std::pair{64, 100}, std::pair{128, big_frames}}) {
+    const Row r = run(res, frames);
+    const double steps = std::max(1, r.total.substeps);
+    const double busy = r.total.advect_seconds + r.total.project_seconds + r.total.surface_seconds;
+    std::printf("| %d³ | %d | %d | %.1f | %.1f | %.1f | %.1f | %.3g | %.1f | %.2f%% |\n", res, frames, r.total.substeps,
+                1e3 * r.total.advect_seconds / steps, 1e3 * r.total.project_seconds / steps, 1e3 * r.total.surface_seconds / steps,
+                r.total.iterations / steps, double(r.cells) * steps / busy, r.wall, 100 * r.largest_change);
+    std::fflush(stdout);
+  }
+}
