@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <numbers>
 
 #include "core/mesh/mesh_ops.h"
 
@@ -75,8 +77,10 @@ SurfaceDistance::SurfaceDistance(const Mesh& mesh) {
   }
 }
 
-double SurfaceDistance::distance(const Vec3d& p) const {
+double SurfaceDistance::distance(const Vec3d& p, Scratch& scratch, double limit) const {
   if (tris_.empty()) return std::numeric_limits<double>::infinity();
+  std::vector<std::uint32_t>& stamp_ = scratch.stamp;
+  std::uint32_t& query_ = scratch.query;
   if (stamp_.size() != tris_.size() || ++query_ == 0) {
     stamp_.assign(tris_.size(), 0);
     query_ = 1;
@@ -97,6 +101,7 @@ double SurfaceDistance::distance(const Vec3d& p) const {
     // A triangle met only in shells r and beyond is at least (r - 1) cells away from p (and
     // at least as far as the grid box when p is outside it).
     if (best <= std::max(outside, (r - 1) * cell_)) break;
+    if (std::max(outside, (r - 1) * cell_) > limit) return std::max(best, limit);
     for (int z = c[2] - r; z <= c[2] + r; ++z)
       for (int y = c[1] - r; y <= c[1] + r; ++y)
         for (int x = c[0] - r; x <= c[0] + r; ++x) {
@@ -113,6 +118,98 @@ double SurfaceDistance::distance(const Vec3d& p) const {
         }
   }
   return best;
+}
+
+// ---------------------------------------------------------------- winding numbers
+
+namespace {
+// The solid angle of triangle (a, b, c) seen from the origin (Van Oosterom and Strackee).
+double solid_angle(const Vec3d& a, const Vec3d& b, const Vec3d& c) {
+  const double la = a.norm(), lb = b.norm(), lc = c.norm();
+  const double det = a.dot(b.cross(c));
+  const double div = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+  return 2 * std::atan2(det, div);
+}
+}  // namespace
+
+WindingNumber::WindingNumber(const std::vector<std::array<Vec3d, 3>>& triangles, double beta)
+    : tris_(triangles), beta_(beta) {
+  if (tris_.empty()) return;
+  std::vector<Vec3d> centroid(tris_.size());
+  for (std::size_t t = 0; t < tris_.size(); ++t) centroid[t] = (tris_[t][0] + tris_[t][1] + tris_[t][2]) / 3;
+  std::vector<std::uint32_t> order(tris_.size());
+  for (std::uint32_t t = 0; t < order.size(); ++t) order[t] = t;
+  nodes_.reserve(2 * tris_.size() / 4 + 1);
+  // Median splits along the longest side of the centroids' box, leaves of up to 8.
+  std::function<std::uint32_t(std::uint32_t, std::uint32_t)> build = [&](std::uint32_t begin, std::uint32_t end) {
+    const std::uint32_t id = std::uint32_t(nodes_.size());
+    nodes_.push_back({});
+    Node n;
+    n.begin = begin;
+    n.end = end;
+    n.lo = Vec3d::Constant(std::numeric_limits<double>::infinity());
+    n.hi = -n.lo;
+    Vec3d clo = n.lo, chi = n.hi, weighted = Vec3d::Zero();
+    double total = 0;
+    n.area = Vec3d::Zero();
+    for (std::uint32_t i = begin; i < end; ++i) {
+      const auto& t = tris_[order[i]];
+      for (const Vec3d& q : t) {
+        n.lo = n.lo.cwiseMin(q);
+        n.hi = n.hi.cwiseMax(q);
+      }
+      clo = clo.cwiseMin(centroid[order[i]]);
+      chi = chi.cwiseMax(centroid[order[i]]);
+      const Vec3d av = 0.5 * (t[1] - t[0]).cross(t[2] - t[0]);
+      n.area += av;
+      const double a = av.norm();
+      weighted += a * centroid[order[i]];
+      total += a;
+    }
+    n.centre = total > 0 ? Vec3d(weighted / total) : Vec3d(0.5 * (n.lo + n.hi));
+    n.radius = 0;
+    for (int c = 0; c < 8; ++c) {
+      const Vec3d corner((c & 1) ? n.hi.x() : n.lo.x(), (c & 2) ? n.hi.y() : n.lo.y(), (c & 4) ? n.hi.z() : n.lo.z());
+      n.radius = std::max(n.radius, (corner - n.centre).norm());
+    }
+    if (end - begin > 8) {
+      int axis = 0;
+      (chi - clo).maxCoeff(&axis);
+      const std::uint32_t mid = begin + (end - begin) / 2;
+      std::nth_element(order.begin() + begin, order.begin() + mid, order.begin() + end,
+                       [&](std::uint32_t x, std::uint32_t y) { return centroid[x][axis] < centroid[y][axis]; });
+      n.left = build(begin, mid);
+      n.right = build(mid, end);
+    }
+    nodes_[id] = n;
+    return id;
+  };
+  build(0, std::uint32_t(tris_.size()));
+  std::vector<std::array<Vec3d, 3>> sorted(tris_.size());
+  for (std::size_t i = 0; i < order.size(); ++i) sorted[i] = tris_[order[i]];
+  tris_ = std::move(sorted);
+}
+
+double WindingNumber::operator()(const Vec3d& p) const {
+  if (nodes_.empty()) return 0;
+  double omega = 0;
+  std::uint32_t stack[128];
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const Node& n = nodes_[stack[--top]];
+    const Vec3d r = n.centre - p;
+    const double d = r.norm();
+    if (d > beta_ * n.radius) {
+      omega += n.area.dot(r) / (d * d * d);  // the cluster as a dipole
+    } else if (n.left == 0 || top + 2 > 128) {
+      for (std::uint32_t t = n.begin; t < n.end; ++t) omega += solid_angle(tris_[t][0] - p, tris_[t][1] - p, tris_[t][2] - p);
+    } else {
+      stack[top++] = n.left;
+      stack[top++] = n.right;
+    }
+  }
+  return omega / (4 * std::numbers::pi);
 }
 
 SurfaceDeviation surface_deviation(const Mesh& a, const Mesh& b, bool dense) {

@@ -2,6 +2,7 @@
 // Distances between surfaces: the closest point on a triangle mesh to a query point, with a
 // uniform grid over the triangles, and a sampled symmetric Hausdorff / RMS distance.
 
+#include <limits>
 #include <vector>
 
 #include "core/mesh/mesh.h"
@@ -15,8 +16,17 @@ class SurfaceDistance {
  public:
   //! Indexes the faces of `mesh` (polygons are fan-triangulated).
   explicit SurfaceDistance(const Mesh& mesh);
-  //! Unsigned distance from p to the surface.
-  double distance(const Vec3d& p) const;
+  //! What one thread's queries reuse: per triangle, the query that last tested it.
+  struct Scratch {
+    std::vector<std::uint32_t> stamp;
+    std::uint32_t query = 0;
+  };
+  //! Unsigned distance from p to the surface (one thread at a time: it uses own scratch).
+  double distance(const Vec3d& p) const { return distance(p, scratch_); }
+  //! The same with the caller's scratch, so threads can query at once; the search stops at
+  //! `limit` (a distance beyond it comes back as some value ≥ limit).
+  double distance(const Vec3d& p, Scratch& scratch, double limit = std::numeric_limits<double>::infinity()) const;
+  const std::vector<std::array<Vec3d, 3>>& triangles() const { return tris_; }
 
  private:
   std::vector<std::array<Vec3d, 3>> tris_;
@@ -24,8 +34,30 @@ class SurfaceDistance {
   double cell_ = 1;
   std::array<int, 3> dims_{1, 1, 1};
   std::vector<std::uint32_t> cell_start_, cell_tris_;
-  mutable std::vector<std::uint32_t> stamp_;  // per triangle: the query that last tested it
-  mutable std::uint32_t query_ = 0;
+  mutable Scratch scratch_;
+};
+
+//! The generalised winding number of a triangle soup (Jacobson et al. 2013): the solid angle
+//! the triangles subtend at p over 4π, 1 inside a closed outward-facing surface, 0 outside,
+//! and near ½ across a hole, so w > ½ is a sensible inside for meshes with gaps. Evaluated
+//! over a bounding volume hierarchy: a cluster far from p (farther than `beta` times its
+//! radius) counts as its dipole, its area-weighted normal at its centroid (Barill et al.
+//! 2018, first order); nearer ones triangle by triangle. Thread-safe.
+class WindingNumber {
+ public:
+  explicit WindingNumber(const std::vector<std::array<Vec3d, 3>>& triangles, double beta = 2.0);
+  double operator()(const Vec3d& p) const;
+
+ private:
+  struct Node {
+    Vec3d lo = Vec3d::Zero(), hi = Vec3d::Zero();        // bounding box
+    Vec3d centre = Vec3d::Zero(), area = Vec3d::Zero();  // area-weighted centroid, Σ ½ (b − a) × (c − a)
+    double radius = 0;    // from the centre to the farthest box corner
+    std::uint32_t begin = 0, end = 0, left = 0, right = 0;  // triangles [begin, end); children (leaf: left == 0)
+  };
+  std::vector<std::array<Vec3d, 3>> tris_;
+  std::vector<Node> nodes_;
+  double beta_;
 };
 
 struct SurfaceDeviation {

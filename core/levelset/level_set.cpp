@@ -1,9 +1,11 @@
 #include "core/levelset/level_set.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <numbers>
 
+#include "core/analysis/distance.h"
 #include "core/mesh/errors.h"
 
 namespace facet::levelset {
@@ -236,6 +238,72 @@ void LevelSet::set_from(const implicit::Node& field, Progress& progress) {
   progress.update("sample", 1.0);
   clamp_to_band();
   rebuild_band(progress);
+}
+
+void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
+  const SurfaceDistance distance(mesh);
+  if (distance.triangles().empty()) throw InvalidInput("the mesh has no faces to take distances to");
+  const WindingNumber winding(distance.triangles());
+  const double h = grid_.spacing;
+  // Blocks within the band of the surface, by the distance at their centre.
+  const double half_diagonal = 0.5 * (kBlock - 1) * h * std::sqrt(3.0);
+  const long nblocks = long(table_.size());
+  std::vector<char> near(table_.size(), 1);
+  std::vector<std::int8_t> side(table_.size(), 1);
+  progress.update("distance", 0);
+#pragma omp parallel
+  {
+    SurfaceDistance::Scratch scratch;
+#pragma omp for schedule(dynamic, 16)
+    for (long b = 0; b < nblocks; ++b) {
+      const int bi = int(b % nb_[0]), bj = int(b / nb_[0] % nb_[1]), bk = int(b / (long(nb_[0]) * nb_[1]));
+      const Vec3d c = grid_.point(bi * kBlock, bj * kBlock, bk * kBlock) + Vec3d::Constant(0.5 * (kBlock - 1) * h);
+      near[std::size_t(b)] = dense() || distance.distance(c, scratch, half_diagonal + background_) <= half_diagonal + background_;
+      if (!near[std::size_t(b)]) side[std::size_t(b)] = winding(c) > 0.5 ? -1 : 1;
+    }
+  }
+  progress.update("distance", 0.1);
+  if (!dense()) {
+    blocks_.clear();
+    std::fill(table_.begin(), table_.end(), -1);
+    for (int bk = 0; bk < nb_[2]; ++bk)
+      for (int bj = 0; bj < nb_[1]; ++bj)
+        for (int bi = 0; bi < nb_[0]; ++bi) {
+          const std::size_t b = block_index(bi, bj, bk);
+          sign_[b] = side[b];
+          if (!near[b]) continue;
+          table_[b] = std::int32_t(blocks_.size());
+          blocks_.push_back({bi, bj, bk});
+        }
+    data_.assign(blocks_.size() * kBlockVoxels, 0.f);
+  }
+  // Exact distances, signed by the winding number, block by block (a dense grid's reach out
+  // to 3 blocks: beyond, the search's cost grows with the cube of the distance).
+  const double reach = dense() ? 3 * kBlock * h : double(background_);
+  const long n = long(blocks_.size());
+  std::atomic<long> done{0};
+  std::atomic<bool> stop{false};
+#pragma omp parallel
+  {
+    SurfaceDistance::Scratch scratch;
+#pragma omp for schedule(dynamic, 1)
+    for (long s = 0; s < n; ++s) {
+      if (stop.load(std::memory_order_relaxed)) continue;
+      const auto [bi, bj, bk] = blocks_[std::size_t(s)];
+      for (int z = 0; z < kBlock; ++z)
+        for (int y = 0; y < kBlock; ++y)
+          for (int x = 0; x < kBlock; ++x) {
+            const Vec3d p = grid_.point(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z);
+            const double d = std::min(distance.distance(p, scratch, reach), reach);
+            data_[std::size_t(s) * kBlockVoxels + (z * kBlock + y) * kBlock + x] = float(winding(p) > 0.5 ? -d : d);
+          }
+      const long k = ++done;
+      if (k % 64 == 0 && progress.cancelled()) stop = true;
+    }
+  }
+  progress.check();
+  progress.update("distance", 1.0);
+  clamp_to_band();  // exact already: no reinitialisation
 }
 
 void LevelSet::csg(Csg op, const implicit::Node& field, Progress& progress) {

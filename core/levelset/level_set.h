@@ -66,6 +66,14 @@ class LevelSet {
   //! reinitialises so φ is a distance near the zero set.
   void set_from(const implicit::Node& field, Progress& progress);
 
+  //! Sets φ to the signed distance to a triangle mesh: the exact distance to the nearest
+  //! triangle at every sample of the band (so no extension step is needed: the band is all
+  //! exact), inside where the generalised winding number is above ½ (a mesh with small
+  //! holes, like the scanned bunny, still gets a closed inside, the zero set capping each
+  //! hole where the winding number crosses ½). Inactive blocks take the sign at their centre.
+  //! A dense grid holds exact distances out to 24 voxels and ±24 voxels beyond.
+  void set_from_mesh(const Mesh& mesh, Progress& progress);
+
   //! Moves the surface along its normal by `distance` (> 0 outward, < 0 inward).
   struct StepReport {
     double dt = 0;

@@ -360,7 +360,8 @@ int cmd_job_types(const Args& a) {
   const auto& types = jobs::JobRegistry::builtin().types();
   if (a.json) {
     json out = json::array();
-    for (const auto& t : types) out.push_back({{"name", t.name}, {"summary", t.summary}, {"needs_mesh", t.needs_mesh}, {"schema", t.schema}});
+    for (const auto& t : types) out.push_back({{"name", t.name}, {"summary", t.summary}, {"needs_mesh", t.needs_mesh},
+                       {"accepts_mesh", t.needs_mesh || t.accepts_mesh}, {"schema", t.schema}});
     std::cout << out.dump(2) << "\n";
     return 0;
   }

@@ -256,7 +256,8 @@ struct Server::Impl {
     http.Get("/v1/job-types", [](const httplib::Request&, httplib::Response& res) {
       json out = json::array();
       for (const auto& t : jobs::JobRegistry::builtin().types())
-        out.push_back({{"name", t.name}, {"summary", t.summary}, {"needs_mesh", t.needs_mesh}, {"schema", t.schema},
+        out.push_back({{"name", t.name}, {"summary", t.summary}, {"needs_mesh", t.needs_mesh},
+                       {"accepts_mesh", t.needs_mesh || t.accepts_mesh}, {"schema", t.schema},
                        {"defaults", jobs::apply_defaults(t.schema, json::object())}});
       send_json(res, 200, out);
     });

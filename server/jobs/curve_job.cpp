@@ -26,7 +26,7 @@ json curve_schema() {
        {"tube_segments", int_param(d.tube_segments, 3, 256, "Vertices around the tube.")}});
 }
 
-std::vector<ParamError> check_curve(const json& p) {
+std::vector<ParamError> check_curve(const json& p, bool /*has_input*/) {
   std::vector<ParamError> e;
   if (!p.contains("points")) e.push_back({"/params/points", "is required"});
   const std::string kind = p.value("kind", "bezier");

@@ -27,7 +27,7 @@ json decimate_schema() {
        {"quadric_ellipsoids", int_param(0, 0, 100000, "Add a node with the error ellipsoids of the N vertices with the largest quadric error.")}});
 }
 
-std::vector<ParamError> check_decimate(const json& p) {
+std::vector<ParamError> check_decimate(const json& p, bool /*has_input*/) {
   std::vector<ParamError> e;
   if (!p.contains("target_ratio") && !p.contains("target_faces") && !p.contains("max_error"))
     e.push_back({"/params", "give at least one of target_ratio, target_faces and max_error"});

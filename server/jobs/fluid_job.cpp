@@ -77,7 +77,7 @@ Setup setup(const json& p) {
   return s;
 }
 
-std::vector<ParamError> check_fluid(const json& p) {
+std::vector<ParamError> check_fluid(const json& p, bool /*has_input*/) {
   // Checks see the params as given; the defaults fill what they leave out.
   static const json schema = fluid_schema();
   try {

@@ -36,7 +36,7 @@ implicit::Grid job_grid(const implicit::Node& scene, const json& p) {
   return implicit::make_grid(box, p.value("resolution", 128));
 }
 
-std::vector<ParamError> check_implicit(const json& p) {
+std::vector<ParamError> check_implicit(const json& p, bool /*has_input*/) {
   if (!p.contains("scene")) return {{"/params/scene", "is required"}};
   try {
     job_grid(*parse_scene(p["scene"], "/params/scene"), p);

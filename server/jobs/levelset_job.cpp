@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "core/levelset/level_set.h"
+#include "core/mesh/mesh_ops.h"
 #include "server/jobs/registry.h"
 #include "server/jobs/scene_json.h"
 
@@ -24,7 +25,7 @@ json levelset_schema() {
   return params_schema(
       "levelset",
       "A signed distance grid of a scene (narrow band or dense), changed by level-set operations in turn (offsets, morphology, mean curvature flow, advection, morphing, reinitialisation, CSG), meshed at its zero level set.",
-      {{"source", {{"type", "object"}, {"description", "The scene whose signed distance starts the grid (required; a scene tree as in the implicit job). Signed distances to an input mesh are not supported yet."}}},
+      {{"source", {{"type", "object"}, {"description", "The scene whose signed distance starts the grid (a scene tree as in the implicit job); without it, the input mesh's signed distance (exact, inside by the generalised winding number, so small holes are capped). One of the two is required."}}},
        {"bounds", bounds_param("The grid's box; default: the source's box padded by 15% and by the operations' outward motion.")},
        {"resolution", int_param(128, 8, 2048, "Voxels along the longest side of the bounds (cubic voxels).")},
        {"voxel_size", optional_number_param(0, 1e30, "Voxel size in model units; overrides resolution.", true)},
@@ -134,24 +135,30 @@ std::vector<Op> parse_ops(const json& list, const std::string& base) {
 }
 
 struct Setup {
-  implicit::NodePtr source;
+  implicit::NodePtr source;  // null: the input mesh
   std::vector<Op> ops;
   implicit::Grid grid;
 };
 
 // Everything a job needs before it runs; ParamErrors (pointers under /params) otherwise.
-Setup setup(const json& p) {
-  if (!p.contains("source"))
-    bad("/params/source", "is required: a scene (signed distances to an input mesh are not supported yet)");
+// `mesh`: the input, when the job has one (null in checks, which run before it is read:
+// then `has_input` says whether it will come).
+Setup setup(const json& p, bool has_input, const Mesh* mesh = nullptr) {
+  if (p.contains("source") && has_input)
+    bad("/params/source", "give either a source scene or an input mesh, not both");
+  if (!p.contains("source") && !has_input)
+    bad("/params/source", "is required: a scene, unless the job has an input mesh (input.mesh) to take distances to");
   Setup s;
-  s.source = parse_scene(p["source"], "/params/source");
+  if (p.contains("source")) s.source = parse_scene(p["source"], "/params/source");
   s.ops = parse_ops(p.value("operations", json::array()), "/params/operations");
   BoundingBox box;
   if (p.contains("bounds")) {
     box = bounds_of(p);
+  } else if (has_input && !mesh) {
+    box = {Vec3d::Zero(), Vec3d::Ones()};  // a check: the mesh's box is not known yet
   } else {
-    const auto own = s.source->bounds();
-    if (!own) bad("/params/bounds", "the source is unbounded (a plane, a gyroid, ...): give bounds");
+    const auto own = mesh ? std::optional<BoundingBox>(bounding_box(*mesh)) : s.source->bounds();
+    if (!own || own->empty()) bad("/params/bounds", "the source is unbounded (a plane, a gyroid, ...) or empty: give bounds");
     double grow = 0;
     for (const Op& op : s.ops)
       if (op.op == "dilate" || op.op == "close") grow += op.distance;
@@ -172,19 +179,26 @@ Setup setup(const json& p) {
   return s;
 }
 
-std::vector<ParamError> check_levelset(const json& p) {
+std::vector<ParamError> check_levelset(const json& p, bool has_input) {
   try {
-    setup(p);
+    setup(p, has_input);
   } catch (const ParamErrors& e) {
     return e.errors;
   }
   return {};
 }
 
-JobSize levelset_size(const json&, const json& p) { return {0, setup(p).grid.cells()}; }
+JobSize levelset_size(const json& input_stats, const json& p) {
+  if (input_stats.is_null()) return {0, setup(p, false).grid.cells()};
+  // The grid over the input's box, from its stats.
+  Mesh box;
+  for (const char* corner : {"min", "max"})
+    if (input_stats.contains("bbox")) box.positions.push_back(vec3_of(input_stats["bbox"][corner]).cast<float>());
+  return {0, setup(p, true, &box).grid.cells()};
+}
 
-JobResult run_levelset(const Mesh*, const json& params, Progress& progress) {
-  Setup s = setup(params);
+JobResult run_levelset(const Mesh* input, const json& params, Progress& progress) {
+  Setup s = setup(params, input != nullptr, input);
   LevelSet ls(s.grid, params["narrow_band"].get<int>());
   const std::size_t parts = s.ops.size() + 2;
   json steps = json::array();
@@ -198,7 +212,8 @@ JobResult run_levelset(const Mesh*, const json& params, Progress& progress) {
     steps.push_back(std::move(entry));
   };
   timed("source", 0, [&](Progress& p) {
-    ls.set_from(*s.source, p);
+    if (s.source) ls.set_from(*s.source, p);
+    else ls.set_from_mesh(*input, p);
     return LevelSet::StepReport{};
   });
   const BoundingBox domain{s.grid.origin, s.grid.point(s.grid.samples[0] - 1, s.grid.samples[1] - 1, s.grid.samples[2] - 1)};
@@ -250,6 +265,7 @@ void register_levelset_job(JobRegistry& registry) {
   JobType t{"levelset", "Level sets: offsets, morphology, curvature flow, advection, morphing", levelset_schema(), false, run_levelset,
             check_levelset};
   t.size = levelset_size;
+  t.accepts_mesh = true;
   registry.add(std::move(t));
 }
 

@@ -63,7 +63,7 @@ JobSpec parse_job(const json& doc, const JobRegistry& registry) {
   auto perr = validate(spec.type->schema, params, "/params");
   errors.insert(errors.end(), perr.begin(), perr.end());
   if (errors.empty() && spec.type->check)
-    for (ParamError& e : spec.type->check(params)) errors.push_back(std::move(e));
+    for (ParamError& e : spec.type->check(params, spec.mesh.has_value())) errors.push_back(std::move(e));
   if (!errors.empty()) throw ParamErrors(errors);
   spec.params = apply_defaults(spec.type->schema, params);
   return spec;

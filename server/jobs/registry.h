@@ -54,13 +54,15 @@ struct JobType {
   //! Runs the job on a const input (null when the type needs none) with params that were
   //! validated and completed with defaults.
   std::function<JobResult(const Mesh* input, const json& params, Progress& progress)> run;
-  //! Checks across parameters that a JSON Schema does not express (e.g. "one of"); errors
-  //! name the fields with pointers into the job document ("/params/target_ratio"), as the
-  //! parsers of scenes and grids that checks share with the run give them. Optional.
-  std::function<std::vector<ParamError>(const json& params)> check = nullptr;
+  //! Checks across parameters that a JSON Schema does not express (e.g. "one of"), given
+  //! the params as sent and whether the job has an input mesh; errors name the fields with
+  //! pointers into the job document ("/params/target_ratio"), as the parsers of scenes and
+  //! grids that checks share with the run give them. Optional.
+  std::function<std::vector<ParamError>(const json& params, bool has_input)> check = nullptr;
   //! Estimates the result's size from the input's mesh_stats (null without input) and
   //! the params, so a job over the limits is refused before it runs. Optional.
   std::function<JobSize(const json& input_stats, const json& params)> size = nullptr;
+  bool accepts_mesh = false;  //!< input.mesh is optional (levelset: a scene or the mesh)
 };
 
 //! Throws Unprocessable when `type`'s estimated size is over `limits`.

@@ -31,7 +31,7 @@ json subdivide_schema() {
        {"max_pixel_area", number_param(a.max_pixel_area, 0, 1e12, "Adaptive: faces covering at most this many pixels are not refined.")}});
 }
 
-std::vector<ParamError> check_subdivide(const json& p) {
+std::vector<ParamError> check_subdivide(const json& p, bool /*has_input*/) {
   std::vector<ParamError> e;
   if (p.contains("camera")) {
     const json& c = p["camera"];

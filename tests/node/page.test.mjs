@@ -238,6 +238,16 @@ test('an implicit preset and subdivisions, adaptive with the view\'s camera', as
   assert.equal(await stat(page, 'report-genus'), 0);
   assert.ok(await stat(page, 'triangles') > 1000);
 
+  // A level set of the input mesh instead of a scene: the torus keeps its genus.
+  await upload(page, data('TinyTorus.obj'));
+  await chooseJob(page, 'levelset');
+  assert.equal(await page.isVisible('#use-input'), true);
+  await page.fill('[name="/params/source"]', '');
+  await page.check('#use-input');
+  assert.equal(await runJob(page), 'succeeded');
+  assert.equal(await stat(page, 'report-genus'), 1);
+  assert.equal(await page.textContent('[data-stat="report-watertight"]'), 'yes');
+
   // A curve without a tube is a polyline.
   await chooseJob(page, 'curve');
   await page.selectOption('#preset', { label: 'Cubic Bézier by subdivision' });

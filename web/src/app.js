@@ -237,7 +237,9 @@ export class App {
   updateRunState() {
     const t = this.jobType;
     const needs = !!t?.needs_mesh;
-    $('#input-row').hidden = !needs;
+    const optional = !needs && !!t?.accepts_mesh;  // e.g. levelset: a scene or the input's distance
+    $('#input-row').hidden = !needs && !optional;
+    $('#use-input-row').hidden = !optional;
     $('#run').disabled = !!this.running;
     $('#run-hint').textContent = needs && !this.input ? 'Upload or pick a mesh first: this job takes one.' : '';
   }
@@ -269,9 +271,10 @@ export class App {
         else if (name === 'eye') params.eye = cam.camera.eye;
       }
     }
-    if (t.needs_mesh && !this.input) { this.formError('Upload or pick a mesh first: this job takes one.'); return; }
+    const useInput = t.needs_mesh || (t.accepts_mesh && $('#use-input').checked);
+    if (useInput && !this.input) { this.formError('Upload or pick a mesh first: this job takes one.'); return; }
     const job = { type: t.name, params };
-    if (t.needs_mesh) job.input = { mesh: this.input.id };
+    if (useInput) job.input = { mesh: this.input.id };
     let rec;
     try {
       rec = await this.api.submit(job);

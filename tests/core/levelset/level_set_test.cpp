@@ -4,6 +4,10 @@
 #include <numbers>
 
 #include "core/analysis/analyze.h"
+#include "core/analysis/distance.h"
+#include "core/io/mesh_io.h"
+#include "core/mesh/mesh_ops.h"
+#include "tests/test_meshes.h"
 #include "core/levelset/level_set.h"
 #include "core/mesh/errors.h"
 
@@ -211,6 +215,76 @@ TEST(LevelSet, CsgWithASceneAndCancellation) {
   EXPECT_THROW(part.check(), Cancelled);
   EXPECT_THROW(ls.reinitialize(10, part), Cancelled);
   EXPECT_THROW(LevelSet(g, 1), InvalidInput);
+}
+
+}  // namespace
+}  // namespace facet::levelset
+
+namespace facet::levelset {
+namespace {
+
+// Brute force: the distance to the nearest triangle, and the exact winding number.
+std::pair<double, double> brute_force(const std::vector<std::array<Vec3d, 3>>& tris, const Vec3d& p) {
+  double best = 1e30, omega = 0;
+  for (const auto& t : tris) {
+    best = std::min(best, (closest_point_on_triangle(p, t[0], t[1], t[2]) - p).norm());
+    const Vec3d a = t[0] - p, b = t[1] - p, c = t[2] - p;
+    const double la = a.norm(), lb = b.norm(), lc = c.norm();
+    omega += 2 * std::atan2(a.dot(b.cross(c)), la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb);
+  }
+  return {best, omega / (4 * kPi)};
+}
+
+TEST(LevelSet, MeshSignedDistanceMatchesBruteForce) {
+  // eight.off: closed, genus 2. Every band sample is the exact distance with the right side.
+  const Mesh mesh = io::read_mesh_file(testing::data_path("eight.off"));
+  BoundingBox box = bounding_box(mesh);
+  const double pad = 0.15 * box.diagonal().maxCoeff();
+  box.min -= Vec3d::Constant(pad);
+  box.max += Vec3d::Constant(pad);
+  const implicit::Grid g = implicit::make_grid(box, 48);
+  LevelSet ls(g, 3);
+  Progress p;
+  ls.set_from_mesh(mesh, p);
+  const SurfaceDistance sd(mesh);
+  int checked = 0, inside = 0;
+  for (int k = 0; k < g.samples[2]; k += 3)
+    for (int j = 0; j < g.samples[1]; j += 2)
+      for (int i = 0; i < g.samples[0]; i += 2) {
+        const double phi = ls.at(i, j, k);
+        if (std::abs(phi) >= 0.99 * ls.background()) continue;  // outside the band: its sign only
+        const auto [d, w] = brute_force(sd.triangles(), g.point(i, j, k));
+        ASSERT_NEAR(std::abs(phi), d, 1e-5 * g.spacing + 1e-6 * d) << i << " " << j << " " << k;
+        ASSERT_EQ(phi < 0, w > 0.5) << "winding number " << w;
+        ++checked;
+        inside += phi < 0;
+      }
+  EXPECT_GT(checked, 500);
+  EXPECT_GT(inside, 100);
+  // The zero set is the surface: genus 2 and closed.
+  const AnalysisReport r = report_of(mesh_of(ls));
+  EXPECT_EQ(r.genus.value_or(-1), 2);
+  EXPECT_TRUE(r.closed);
+}
+
+TEST(LevelSet, BunnyWithHolesGetsAClosedInside) {
+  // The scan has five holes in its base: the winding number still tells inside from outside,
+  // and the zero set caps the holes.
+  const Mesh bunny = io::read_mesh_file(testing::data_path("bun_zipper.ply"));
+  BoundingBox box = bounding_box(bunny);
+  const double pad = 0.1 * box.diagonal().maxCoeff();
+  box.min -= Vec3d::Constant(pad);
+  box.max += Vec3d::Constant(pad);
+  LevelSet ls(implicit::make_grid(box, 96), 3);
+  Progress p;
+  ls.set_from_mesh(bunny, p);
+  const AnalysisReport r = report_of(mesh_of(ls));
+  EXPECT_TRUE(r.closed);
+  EXPECT_EQ(r.boundary_loops, 0u);
+  EXPECT_EQ(r.shells, 1u);
+  // The grid's volume and the zero set's agree.
+  EXPECT_NEAR(ls.volume(), r.volume, 0.03 * r.volume);
+  EXPECT_GT(ls.volume(), 5e-4);  // about 7.7e-4 m³ (bun_zipper is in metres)
 }
 
 }  // namespace
