@@ -68,6 +68,7 @@ add_library(facet_io STATIC
   core/io/stl.cpp
   core/io/off.cpp
   core/io/gltf.cpp
+  core/io/png.cpp
 )
 if(TARGET TinyGLTF::tinygltf)
   set(FACET_TINYGLTF TinyGLTF::tinygltf)
@@ -77,7 +78,8 @@ endif()
 # Order matters: Debian's libdraco.so exports its own, older copy of tinygltf. Linking
 # libtinygltf first puts it first in DT_NEEDED, so tinygltf's symbols bind to the library
 # whose struct layouts match <tiny_gltf.h> (the other order crashes in ~Model()).
-target_link_libraries(facet_io PUBLIC facet_core PRIVATE ${FACET_TINYGLTF} PkgConfig::DRACO nlohmann_json::nlohmann_json)
+find_package(ZLIB REQUIRED)
+target_link_libraries(facet_io PUBLIC facet_core PRIVATE ${FACET_TINYGLTF} PkgConfig::DRACO nlohmann_json::nlohmann_json ZLIB::ZLIB)
 
 # jobs: the job registry, parameter schemas and the job types.
 add_library(facet_jobs STATIC

@@ -13,6 +13,7 @@
 #include <tiny_gltf.h>
 
 #include <cmath>
+#include <cstring>
 #include <nlohmann/json.hpp>
 #include <optional>
 
@@ -381,7 +382,7 @@ Mesh read_gltf(std::string_view data, const std::string& name, bool binary, cons
     const tinygltf::Node& node = model.nodes[ni];
     // Overlays Facet wrote beside a result (error ellipsoids) are not part of the surface.
     if (node.extras.IsObject() && node.extras.Has("facet") && node.extras.Get("facet").IsObject() &&
-        node.extras.Get("facet").Has("overlay")) {
+        (node.extras.Get("facet").Has("overlay") || node.extras.Get("facet").Has("image"))) {
       on_stack[ni] = false;
       return;
     }
@@ -626,6 +627,29 @@ void add_frame_animation(Writer& w, const std::vector<std::pair<int, const Scene
 
 }  // namespace
 
+std::optional<std::string> glb_image(std::string_view glb, const std::string& name) {
+  // GLB: a 12-byte header, the JSON chunk, then the BIN chunk (glTF 2.0 §4.4).
+  auto u32 = [&](std::size_t at) {
+    std::uint32_t v = 0;
+    std::memcpy(&v, glb.data() + at, 4);
+    return v;
+  };
+  if (glb.size() < 20 || glb.substr(0, 4) != "glTF") return std::nullopt;
+  const std::size_t json_len = u32(12);
+  if (20 + json_len + 8 > glb.size()) return std::nullopt;
+  const json doc = json::parse(glb.substr(20, json_len), nullptr, false);
+  const std::size_t bin = 20 + json_len + 8;
+  if (doc.is_discarded() || !doc.contains("images")) return std::nullopt;
+  for (const json& image : doc["images"]) {
+    if (image.value("name", "") != name || !image.contains("bufferView")) continue;
+    const json& view = doc["bufferViews"].at(image["bufferView"].get<std::size_t>());
+    const std::size_t offset = view.value("byteOffset", std::size_t(0)), length = view["byteLength"].get<std::size_t>();
+    if (bin + offset + length > glb.size()) return std::nullopt;
+    return std::string(glb.substr(bin + offset, length));
+  }
+  return std::nullopt;
+}
+
 std::string write_gltf(const std::vector<SceneNode>& nodes, const WriteOptions& options, bool binary) {
   Writer w;
   w.doc["asset"] = {{"version", "2.0"}, {"generator", "Facet"}};
@@ -647,7 +671,25 @@ std::string write_gltf(const std::vector<SceneNode>& nodes, const WriteOptions& 
   std::vector<std::pair<int, const SceneNode*>> frames;  // animated nodes: glTF node index, node
   for (const SceneNode& node : nodes) {
   const Mesh& mesh = *node.mesh;
-  const int material = node.overlay ? 1 : 0;
+  int material = node.overlay ? 1 : 0;
+  if (node.png) {
+    // The image, its texture and an unshaded-looking material of its own.
+    pad4(w.bin, '\0');
+    const int view = w.add_view(node.png->data(), node.png->size(), 0);
+    if (!w.doc.contains("images")) {
+      w.doc["images"] = json::array();
+      w.doc["textures"] = json::array();
+      w.doc["samplers"] = json::array({{{"magFilter", 9729}, {"minFilter", 9729}, {"wrapS", 33071}, {"wrapT", 33071}}});
+    }
+    w.doc["images"].push_back({{"bufferView", view}, {"mimeType", "image/png"}, {"name", node.name}});
+    w.doc["textures"].push_back({{"source", w.doc["images"].size() - 1}, {"sampler", 0}});
+    w.doc["materials"].push_back({{"name", node.name},
+                                  {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", w.doc["textures"].size() - 1}}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}},
+                                  {"emissiveFactor", {1.0, 1.0, 1.0}},
+                                  {"emissiveTexture", {{"index", w.doc["textures"].size() - 1}}},
+                                  {"doubleSided", true}});
+    material = int(w.doc["materials"].size() - 1);
+  }
   json primitives = json::array();
   if (mesh.num_faces() > 0) {
     Mesh tri = triangulate(mesh);
@@ -698,6 +740,7 @@ std::string write_gltf(const std::vector<SceneNode>& nodes, const WriteOptions& 
   w.doc["meshes"].push_back({{"primitives", primitives}, {"name", node.name}});
   w.doc["nodes"].push_back({{"mesh", w.doc["meshes"].size() - 1}, {"name", node.name}});
   if (node.overlay) w.doc["nodes"].back()["extras"] = {{"facet", {{"overlay", true}}}};
+  if (node.png) w.doc["nodes"].back()["extras"] = {{"facet", {{"image", node.name}}}};
   if (node.frame >= 0) {
     w.doc["nodes"].back()["extras"] = {{"facet", {{"frame", node.frame}}}};
     if (node.shown_from > 0) w.doc["nodes"].back()["scale"] = {0.0, 0.0, 0.0};  // as at time 0
@@ -706,8 +749,13 @@ std::string write_gltf(const std::vector<SceneNode>& nodes, const WriteOptions& 
   w.doc["scenes"][0]["nodes"].push_back(w.doc["nodes"].size() - 1);
   }
   if (!frames.empty()) add_frame_animation(w, frames);
-  if (w.doc["materials"].size() > 1 && std::none_of(nodes.begin(), nodes.end(), [](const SceneNode& n) { return n.overlay; }))
-    w.doc["materials"].erase(1);  // unused materials draw a validator warning
+  if (w.doc["materials"].size() > 1 && std::none_of(nodes.begin(), nodes.end(), [](const SceneNode& n) { return n.overlay; })) {
+    // Unused materials draw a validator warning: drop the overlay's, renumbering the rest.
+    w.doc["materials"].erase(1);
+    for (json& m : w.doc["meshes"])
+      for (json& p : m["primitives"])
+        if (p.contains("material") && p["material"].get<int>() > 1) p["material"] = p["material"].get<int>() - 1;
+  }
   if (used_draco) {
     w.doc["extensionsUsed"] = {kDraco};
     w.doc["extensionsRequired"] = {kDraco};

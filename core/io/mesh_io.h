@@ -3,6 +3,7 @@
 // InvalidInput naming the file, the line or byte offset and what is wrong; no header field
 // sizes an allocation before it was checked against the bytes that are there.
 
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -60,7 +61,15 @@ struct SceneNode {
   //! extras carry {"facet": {"frame": frame}}; a reader keeps the last frame alone.
   int frame = -1;
   double shown_from = 0, shown_until = 0;
+  //! An image on the node (glTF only): PNG bytes as its base colour texture on TEXCOORD_0
+  //! (e.g. a level-set slice on a quad). Its extras carry {"facet": {"image": name}}, and
+  //! readers leave it out of the surface.
+  const std::string* png = nullptr;
 };
+
+//! The PNG bytes of the image named `name` in a GLB that write_scene made (a node's `png`);
+//! nothing when there is none.
+std::optional<std::string> glb_image(std::string_view glb, const std::string& name);
 
 //! Encodes a mesh in `format` and returns the bytes.
 std::string write_mesh(const Mesh& mesh, Format format, const WriteOptions& options = {});

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "core/analysis/analyze.h"
 #include "core/analysis/distance.h"
 #include "core/mesh/errors.h"
 
@@ -543,6 +544,48 @@ void LevelSet::advect_step(const std::function<Vec3d(const Vec3d&)>& velocity, d
 }
 
 // ---------------------------------------------------------------- measures and output
+
+LevelSet::Slice LevelSet::slice(int axis, double position, int scale) const {
+  const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+  const double h = grid_.spacing, step = h / scale;
+  Slice out;
+  out.width = std::max(1, (grid_.samples[u] - 1) * scale);
+  out.height = std::max(1, (grid_.samples[v] - 1) * scale);
+  const double u0 = grid_.origin[u], v0 = grid_.origin[v];
+  const double u1 = u0 + out.width * step, v1 = v0 + out.height * step;
+  auto point = [&](double a, double b) {
+    Vec3d p;
+    p[axis] = position;
+    p[u] = a;
+    p[v] = b;
+    return p;
+  };
+  out.corners = {point(u0, v1), point(u1, v1), point(u1, v0), point(u0, v0)};
+  // φ at the pixel centres (row 0 is the top: largest v).
+  std::vector<double> phi(std::size_t(out.width) * out.height);
+  const long rows = out.height;
+#pragma omp parallel for schedule(static)
+  for (long y = 0; y < rows; ++y)
+    for (int x = 0; x < out.width; ++x)
+      phi[std::size_t(y) * out.width + x] = sample(point(u0 + (x + 0.5) * step, v1 - (double(y) + 0.5) * step));
+  out.range = dense() ? 0.0 : double(background_);
+  if (dense())
+    for (double p : phi) out.range = std::max(out.range, std::abs(p));
+  if (!(out.range > 0)) out.range = h;
+  out.rgba.resize(phi.size() * 4);
+  auto srgb = [](float c) { return std::uint8_t(std::lround(255 * std::pow(std::clamp(double(c), 0.0, 1.0), 1 / 2.2))); };
+  for (int y = 0; y < out.height; ++y)
+    for (int x = 0; x < out.width; ++x) {
+      const std::size_t i = std::size_t(y) * out.width + x;
+      // The zero contour: a sign change to the right or below.
+      const bool edge = (x + 1 < out.width && (phi[i] < 0) != (phi[i + 1] < 0)) ||
+                        (y + 1 < out.height && (phi[i] < 0) != (phi[i + out.width] < 0));
+      const Vec4f c = edge ? Vec4f(0, 0, 0, 1) : diverging_color(phi[i] / out.range);
+      for (int k = 0; k < 3; ++k) out.rgba[4 * i + k] = srgb(c[k]);
+      out.rgba[4 * i + 3] = 255;
+    }
+  return out;
+}
 
 double LevelSet::volume() const {
   const double h = grid_.spacing;

@@ -101,6 +101,19 @@ class LevelSet {
   //! Mean |‖∇φ‖ − 1| over the samples within band − 1 voxels of the zero set.
   double gradient_error() const;
 
+  //! φ on the plane where coordinate `axis` (0 x, 1 y, 2 z) is `position`, as an image of
+  //! `scale` pixels per voxel: a diverging colour map (blue inside, white at the surface, red
+  //! outside, saturated at the band's edge, or at the plane's largest |φ| when dense) with
+  //! the zero contour drawn black. Image x runs along axis + 1, image y down axis + 2.
+  struct Slice {
+    int width = 0, height = 0;
+    std::vector<std::uint8_t> rgba;  //!< sRGB, rows top to bottom
+    //! The plane's corners in model units: top-left, top-right, bottom-right, bottom-left.
+    std::array<Vec3d, 4> corners;
+    double range = 0;                //!< |φ| at full colour
+  };
+  Slice slice(int axis, double position, int scale) const;
+
   //! The zero level set by marching cubes (normals from φ's gradient).
   Mesh extract(Progress& progress, implicit::ExtractStats* stats = nullptr) const;
 

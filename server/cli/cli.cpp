@@ -211,6 +211,11 @@ int execute(const json& doc, const std::string& source, const std::filesystem::p
                                                         json{{"facet", {{"type", spec.type->name}, {"report", result.report}}}}.dump()));
     rec.result_mesh = args.out;
     bytes = std::filesystem::file_size(args.out);
+    // Images beside it: OUT's name with .NAME.png (dam.glb → dam.slice.png).
+    for (const auto& image : result.images) {
+      const std::string path = std::filesystem::path(args.out).replace_extension("." + image.name + ".png").string();
+      io::write_file_atomic(path, image.png);
+    }
   }
   rec.finished_at = jobs::iso_time_now();
   json record = jobs::job_record_json(rec);

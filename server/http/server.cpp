@@ -60,6 +60,7 @@ std::string route_label(const std::string& method, const std::string& path) {
       {std::regex("^/v1/meshes/[^/]+$"), "/v1/meshes/{id}"},
       {std::regex("^/v1/jobs/[^/]+/events$"), "/v1/jobs/{id}/events"},
       {std::regex("^/v1/jobs/[^/]+/result$"), "/v1/jobs/{id}/result"},
+      {std::regex("^/v1/jobs/[^/]+/images/[^/]+$"), "/v1/jobs/{id}/images/{name}"},
       {std::regex("^/v1/jobs/[^/]+$"), "/v1/jobs/{id}"},
   };
   for (const char* fixed : {"/healthz", "/metrics", "/openapi.json", "/v1/job-types", "/v1/meshes", "/v1/jobs", "/"})
@@ -319,6 +320,22 @@ struct Server::Impl {
         throw HttpError(409, "Conflict", "job " + r.id + " is " + jobs::to_string(r.status) + "; its result exists once it has succeeded");
       if (r.result_mesh.empty()) throw HttpError(404, "Not Found", "job " + r.id + " made no mesh; its report is in the job record");
       send_mesh(req, res, mesh_or_404(r.result_mesh));
+    });
+    http.Get(R"(/v1/jobs/([^/]+)/images/([a-z]+))", [this](const httplib::Request& req, httplib::Response& res) {
+      const JobRecord r = job_or_404(req.matches[1]);
+      if (r.status != JobStatus::Succeeded)
+        throw HttpError(409, "Conflict", "job " + r.id + " is " + jobs::to_string(r.status) + "; its images exist once it has succeeded");
+      const std::string name = req.matches[2];
+      std::optional<std::string> png;
+      if (!r.result_mesh.empty()) {
+        const jobs::MeshRecord m = mesh_or_404(r.result_mesh);
+        std::ifstream in(store->blob_path(m.sha256), std::ios::binary);
+        const std::string glb((std::istreambuf_iterator<char>(in)), {});
+        png = io::glb_image(glb, name);
+      }
+      if (!png) throw HttpError(404, "Not Found", "job " + r.id + " made no image '" + name + "' (a levelset job with `slice` makes 'slice')");
+      res.set_header("Content-Disposition", "inline; filename=\"" + r.id + "." + name + ".png\"");
+      res.set_content(*png, "image/png");
     });
     http.Get(R"(/v1/jobs/([^/]+)/events)", [this](const httplib::Request& req, httplib::Response& res) { events(req, res); });
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "core/io/png.h"
 #include "core/levelset/level_set.h"
 #include "core/mesh/mesh_ops.h"
 #include "server/jobs/registry.h"
@@ -30,6 +31,12 @@ json levelset_schema() {
        {"resolution", int_param(128, 8, 2048, "Voxels along the longest side of the bounds (cubic voxels).")},
        {"voxel_size", optional_number_param(0, 1e30, "Voxel size in model units; overrides resolution.", true)},
        {"narrow_band", int_param(3, 0, 8, "Half-width of the narrow band in voxels (2..8), or 0 for a dense grid.")},
+       {"slice", {{"type", "object"},
+                  {"properties", {{"axis", {{"type", "string"}, {"enum", {"x", "y", "z"}}, {"description", "The axis the plane is normal to."}}},
+                                  {"position", {{"type", "number"}, {"description", "The plane's coordinate on that axis; default: the grid's middle."}}}}},
+                  {"required", {"axis"}},
+                  {"additionalProperties", false},
+                  {"description", "An image of φ on an axis plane after the operations (diverging colours, the zero contour in black): a textured quad in the GLB; the CLI also writes OUT.slice.png."}}},
        {"operations", {{"type", "array"}, {"items", {{"type", "object"}}}, {"default", json::array()},
                        {"description", std::string("Applied in order; each {\"op\": ...}: ") + kOps +
                                            ". dilate/erode/open/close {distance}; smooth {iterations | time}; advect {velocity: {constant: [x,y,z]} | {rotation: {center, axis, degrees_per_time}} | {swirl: {center, axis, strength, radius}}, time}; morph {target: scene, time}; reinitialize {iterations}; union/intersection/difference {scene}."}}}});
@@ -240,13 +247,34 @@ JobResult run_levelset(const Mesh* input, const json& params, Progress& progress
       return {};
     });
   }
+  JobResult out;
+  if (params.contains("slice")) {
+    const json& sl = params["slice"];
+    const int axis = sl["axis"].get<std::string>()[0] - 'x';
+    const double lo = s.grid.origin[axis], hi = lo + (s.grid.samples[axis] - 1) * s.grid.spacing;
+    const double position = sl.value("position", 0.5 * (lo + hi));
+    if (!(position >= lo && position <= hi))
+      throw ParamErrors(std::vector<ParamError>{{"/params/slice/position", "must lie in the grid, " + std::to_string(lo) + " to " + std::to_string(hi)}});
+    const int scale = std::max(1, 512 / std::max(s.grid.samples[(axis + 1) % 3], s.grid.samples[(axis + 2) % 3]));
+    const LevelSet::Slice img = ls.slice(axis, position, scale);
+    JobResult::Image image{"slice", {}, io::encode_png(img.rgba, img.width, img.height)};
+    // A quad over the plane; image (0, 0) is its top-left corner.
+    const Vec2f uv[4] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    for (int c = 0; c < 4; ++c) {
+      image.quad.positions.push_back(img.corners[std::size_t(c)].cast<float>());
+      image.quad.texcoords.values.push_back(uv[c]);
+    }
+    image.quad.add_face({0, 3, 2});
+    image.quad.add_face({0, 2, 1});
+    out.images.push_back(std::move(image));
+    out.report["slice"] = {{"axis", sl["axis"]}, {"position", position}, {"width", img.width}, {"height", img.height}, {"range", img.range}};
+  }
   SubProgress last(progress, parts - 1, parts);
   implicit::ExtractStats st;
   Mesh mesh = ls.extract(last, &st);
   if (mesh.num_faces() == 0) throw Unprocessable("the level set is empty after the operations (nothing to mesh): check the source, bounds and distances");
   progress.update("check", 1.0);
-  JobResult out;
-  out.report = surface_report(mesh);
+  out.report.update(surface_report(mesh));
   out.report.update({{"grid", grid_json(s.grid)},
                      {"narrow_band", ls.band()},
                      {"active_blocks", ls.active_blocks()},

@@ -33,6 +33,10 @@ std::string encode_result(const JobResult& result, io::Format format, const std:
     nodes.push_back({"facet", &*result.mesh, false});
   }
   for (const auto& [name, mesh] : result.overlays) nodes.push_back({name, &mesh, true});
+  for (const auto& image : result.images) {
+    nodes.push_back({image.name, &image.quad, false});
+    nodes.back().png = &image.png;
+  }
   io::WriteOptions w = result.write;
   w.extras_json = extras_json;
   return io::write_scene(nodes, format, w);

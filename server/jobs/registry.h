@@ -25,6 +25,14 @@ struct JobResult {
   //! the last frame, which formats without animation get.
   std::vector<Mesh> frames;
   double fps = 0;
+  //! Images on quads (glTF: textured nodes; the CLI also writes each as OUT.NAME.png), e.g.
+  //! a level-set slice.
+  struct Image {
+    std::string name;
+    Mesh quad;
+    std::string png;
+  };
+  std::vector<Image> images;
   json report = json::object();
   io::WriteOptions write;    //!< how the result mesh is to be encoded
 };

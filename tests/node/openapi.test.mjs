@@ -93,6 +93,13 @@ test('every route answers as the contract says', async () => {
   assert.match(ev.text, /event: status/);
   const result = await check('/v1/jobs/{id}/result', 'get', `/v1/jobs/${done.body.id}/result`);
   assert.equal(result.res.status, 200);
+  await check('/v1/jobs/{id}/images/{name}', 'get', `/v1/jobs/${done.body.id}/images/slice`);  // 404: analyze makes none
+  const slicer = { type: 'levelset', params: { source: { op: 'sphere', radius: 0.5 }, resolution: 32, slice: { axis: 'y' } } };
+  const sliced = await check('/v1/jobs', 'post', '/v1/jobs?wait=30', { body: JSON.stringify(slicer), headers: { 'content-type': 'application/json' } });
+  assert.equal(sliced.body.status, 'succeeded');
+  const png = await check('/v1/jobs/{id}/images/{name}', 'get', `/v1/jobs/${sliced.body.id}/images/slice`);
+  assert.equal(png.res.status, 200);
+  assert.equal(png.res.headers.get('content-type'), 'image/png');
   await check('/v1/jobs/{id}', 'delete', `/v1/jobs/${done.body.id}`);  // 409: already ended
   await check('/v1/meshes/{id}', 'delete', `/v1/meshes/${id}`);
   await check('/v1/meshes/{id}', 'delete', `/v1/meshes/${id}`);  // 404 now

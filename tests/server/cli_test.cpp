@@ -249,25 +249,6 @@ TEST(Cli, ImplicitScenesIntoWatertightGlb) {
   EXPECT_FALSE(std::filesystem::exists(output_path("i.glb")));
 }
 
-TEST(Cli, LevelsetOperationsOnASceneGrid) {
-  // A slab with a thin hole: closing fills it; the report has one entry per operation.
-  const std::string spec = write_temp("levelset.json", R"({"source": {"op": "difference", "children": [
-      {"op": "box", "min": [-0.7, -0.7, -0.2], "max": [0.7, 0.7, 0.2]},
-      {"op": "cylinder", "axis": [0, 0, 1], "radius": 0.05}]},
-    "operations": [{"op": "close", "distance": 0.12}, {"op": "reinitialize", "iterations": 10}]})");
-  CliRun r = run("levelset " + spec + " " + output_path("levelset_closed.glb") + " --resolution 64 --json");
-  ASSERT_EQ(r.status, 0) << r.err;
-  const json rep = json::parse(r.out)["result"]["report"];
-  EXPECT_EQ(rep["genus"], 0);
-  EXPECT_EQ(rep["watertight"], true);
-  EXPECT_EQ(rep["operations"].size(), 3u);
-  EXPECT_LT(rep["active_blocks"].get<int>(), rep["total_blocks"].get<int>());
-  expect_bad(run("levelset " + write_temp("bad_levelset.json", R"({"source": {"op": "sphere", "radius": 1}, "operations": [{"op": "advect", "time": 1}]})") +
-                 " " + output_path("l.glb")),
-             "/params/operations/0/velocity: is required");
-  EXPECT_FALSE(std::filesystem::exists(output_path("l.glb")));
-}
-
 // The JSON chunk of a GLB file.
 json glb_json(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -276,6 +257,42 @@ json glb_json(const std::string& path) {
   std::uint32_t length = 0;
   std::memcpy(&length, bytes.data() + 12, 4);
   return json::parse(bytes.substr(20, length));
+}
+
+TEST(Cli, LevelsetOperationsOnASceneGrid) {
+  // A slab with a thin hole: closing fills it; the report has one entry per operation.
+  const std::string spec = write_temp("levelset.json", R"({"source": {"op": "difference", "children": [
+      {"op": "box", "min": [-0.7, -0.7, -0.2], "max": [0.7, 0.7, 0.2]},
+      {"op": "cylinder", "axis": [0, 0, 1], "radius": 0.05}]},
+    "operations": [{"op": "close", "distance": 0.12}, {"op": "reinitialize", "iterations": 10}],
+    "slice": {"axis": "z", "position": 0}})");
+  CliRun r = run("levelset " + spec + " " + output_path("levelset_closed.glb") + " --resolution 64 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json rep = json::parse(r.out)["result"]["report"];
+  // The slice: a PNG beside the GLB, and the same image on a textured quad inside it.
+  std::ifstream png(output_path("levelset_closed.slice.png"), std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(png)), {});
+  ASSERT_GT(bytes.size(), 33u);
+  EXPECT_EQ(bytes.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_EQ(bytes.substr(12, 4), "IHDR");
+  const auto be32 = [&](std::size_t at) {
+    return std::uint32_t((unsigned char)bytes[at]) << 24 | std::uint32_t((unsigned char)bytes[at + 1]) << 16 |
+           std::uint32_t((unsigned char)bytes[at + 2]) << 8 | std::uint32_t((unsigned char)bytes[at + 3]);
+  };
+  EXPECT_EQ(be32(16), rep["slice"]["width"].get<std::uint32_t>());
+  EXPECT_EQ(be32(20), rep["slice"]["height"].get<std::uint32_t>());
+  const json doc = glb_json(output_path("levelset_closed.glb"));
+  ASSERT_EQ(doc["images"].size(), 1u);
+  EXPECT_EQ(doc["images"][0]["mimeType"], "image/png");
+  EXPECT_EQ(doc["bufferViews"][doc["images"][0]["bufferView"].get<int>()]["byteLength"], bytes.size());
+  EXPECT_EQ(rep["genus"], 0);
+  EXPECT_EQ(rep["watertight"], true);
+  EXPECT_EQ(rep["operations"].size(), 3u);
+  EXPECT_LT(rep["active_blocks"].get<int>(), rep["total_blocks"].get<int>());
+  expect_bad(run("levelset " + write_temp("bad_levelset.json", R"({"source": {"op": "sphere", "radius": 1}, "operations": [{"op": "advect", "time": 1}]})") +
+                 " " + output_path("l.glb")),
+             "/params/operations/0/velocity: is required");
+  EXPECT_FALSE(std::filesystem::exists(output_path("l.glb")));
 }
 
 TEST(Cli, FluidExamplesPlayAsOneMeshPerFrame) {

@@ -289,3 +289,42 @@ TEST(LevelSet, BunnyWithHolesGetsAClosedInside) {
 
 }  // namespace
 }  // namespace facet::levelset
+
+namespace facet::levelset {
+namespace {
+
+TEST(LevelSet, SliceShowsTheZeroContourWhereTheSurfaceIs) {
+  // A sphere of radius 0.6 cut through its centre: the black contour is a circle of 0.6,
+  // blue inside and red outside.
+  const implicit::Grid g = cube_grid(1, 64);
+  LevelSet ls = from(implicit::sphere({0, 0, 0}, 0.6), g);
+  const LevelSet::Slice img = ls.slice(2, 0.0, 4);
+  ASSERT_EQ(img.width, 64 * 4);
+  ASSERT_EQ(img.height, 64 * 4);
+  ASSERT_EQ(img.rgba.size(), std::size_t(img.width) * img.height * 4);
+  const double px = 2.0 / img.width;
+  int contour = 0;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const std::uint8_t* c = &img.rgba[(std::size_t(y) * img.width + x) * 4];
+      const double r = std::hypot(-1 + (x + 0.5) * px, 1 - (y + 0.5) * px);
+      if (c[0] == 0 && c[1] == 0 && c[2] == 0) {
+        ++contour;
+        EXPECT_NEAR(r, 0.6, 1.5 * px + 0.01) << x << " " << y;
+      } else if (r < 0.5) {
+        EXPECT_GT(c[2], c[0]) << "blue inside";
+      } else if (r > 0.7) {
+        EXPECT_GT(c[0], c[2]) << "red outside";
+      }
+    }
+  EXPECT_GT(contour, int(2 * kPi * 0.6 / px));  // a closed curve's worth of pixels
+  // The corners: the plane z = 0 over the grid's x and y, top-left first.
+  EXPECT_NEAR(img.corners[0].x(), -1, 1e-9);
+  EXPECT_NEAR(img.corners[0].y(), 1, 1e-9);
+  EXPECT_NEAR(img.corners[2].x(), 1, 1e-9);
+  EXPECT_NEAR(img.corners[2].y(), -1, 1e-9);
+  EXPECT_EQ(img.corners[0].z(), 0);
+}
+
+}  // namespace
+}  // namespace facet::levelset
