@@ -181,6 +181,13 @@ Setup setup(const json& p, bool has_input, const Mesh* mesh = nullptr) {
     resolution = int(n);
   }
   s.grid = implicit::make_grid(box, resolution);
+  if (p.contains("slice") && p["slice"].contains("position") && !(has_input && !mesh)) {
+    const int axis = p["slice"].value("axis", std::string("x"))[0] - 'x';
+    const double lo = s.grid.origin[axis], hi = lo + (s.grid.samples[axis] - 1) * s.grid.spacing;
+    const double position = p["slice"]["position"].get<double>();
+    if (!(position >= lo && position <= hi))
+      bad("/params/slice/position", "must lie in the grid: " + std::to_string(lo) + " to " + std::to_string(hi) + " on that axis");
+  }
   const int band = p.value("narrow_band", 3);
   if (band == 1) bad("/params/narrow_band", "must be 0 (dense) or 2..8");
   return s;
@@ -252,9 +259,7 @@ JobResult run_levelset(const Mesh* input, const json& params, Progress& progress
     const json& sl = params["slice"];
     const int axis = sl["axis"].get<std::string>()[0] - 'x';
     const double lo = s.grid.origin[axis], hi = lo + (s.grid.samples[axis] - 1) * s.grid.spacing;
-    const double position = sl.value("position", 0.5 * (lo + hi));
-    if (!(position >= lo && position <= hi))
-      throw ParamErrors(std::vector<ParamError>{{"/params/slice/position", "must lie in the grid, " + std::to_string(lo) + " to " + std::to_string(hi)}});
+    const double position = sl.value("position", 0.5 * (lo + hi));  // in the grid: setup checked it
     const int scale = std::max(1, 512 / std::max(s.grid.samples[(axis + 1) % 3], s.grid.samples[(axis + 2) % 3]));
     const LevelSet::Slice img = ls.slice(axis, position, scale);
     JobResult::Image image{"slice", {}, io::encode_png(img.rgba, img.width, img.height)};

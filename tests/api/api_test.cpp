@@ -368,6 +368,10 @@ TEST(Api, LevelsetJob) {
                                    {"velocity", {{"rotation", {{"degrees_per_time", "fast"}}}}}}}}}}}.dump(), "application/json");
   EXPECT_EQ(body(bad)["errors"][0]["pointer"], "/params/operations/0/velocity/rotation/degrees_per_time");
   expect_problem(s.client->Post("/v1/jobs", json{{"type", "levelset"}, {"params", json::object()}}.dump(), "application/json"), 400, "/params/source");
+  expect_problem(s.client->Post("/v1/jobs", json{{"type", "levelset"}, {"params", {{"source", source}, {"slice", {{"axis", "z"}, {"position", 9}}}}}}.dump(),
+                                "application/json"),
+                 400, "/params/slice/position");
+  expect_problem(s.client->Get(("/v1/jobs/" + done["id"].get<std::string>() + "/images/slice").c_str()), 404, "no image");
   expect_problem(s.client->Post("/v1/jobs", json{{"type", "levelset"}, {"params", {{"source", source}, {"resolution", 2000}}}}.dump(), "application/json"),
                  422, "grid of");
 }
