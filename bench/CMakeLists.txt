@@ -37,3 +37,8 @@ target_link_libraries(implicit_bench PRIVATE facet_core nlohmann_json::nlohmann_
 add_executable(fluid_bench fluid_bench.cpp)
 target_include_directories(fluid_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(fluid_bench PRIVATE facet_core)
+
+# Level sets against OpenVDB (one thread each).
+add_executable(levelset_bench levelset_bench.cpp)
+target_include_directories(levelset_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(levelset_bench PRIVATE facet_io ${OPENVDB_LIB} ${TBB_LIB} ${IMATH_LIB} OpenMP::OpenMP_CXX)

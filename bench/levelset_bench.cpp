@@ -1,0 +1,149 @@
+// Level sets against OpenVDB (libopenvdb-dev), one thread each, on the bunny and on a CSG
+// scene's mesh, at 128³ and 256³: signed distances from the mesh (meshToLevelSet), an offset
+// by 2 voxels (LevelSetFilter::offset), 10 mean-curvature iterations (LevelSetFilter::
+// meanCurvature) and morphing toward a sphere (LevelSetMorphing); then Facet's narrow band
+// against its dense grid for the offset and the curvature flow.
+//
+//   levelset_bench DATA_DIR     prints markdown tables
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/LevelSetFilter.h>
+#include <openvdb/tools/LevelSetMorph.h>
+#include <openvdb/tools/LevelSetSphere.h>
+#include <openvdb/tools/MeshToVolume.h>
+#include <omp.h>
+#include <tbb/global_control.h>
+
+#include <cstdio>
+#include <string>
+
+#include "bench/timing.h"
+#include "core/implicit/marching_cubes.h"
+#include "core/io/mesh_io.h"
+#include "core/levelset/level_set.h"
+#include "core/mesh/mesh_ops.h"
+
+using namespace facet;
+using facet::bench::best_seconds;
+
+namespace {
+
+struct Model {
+  std::string name;
+  Mesh mesh;
+};
+
+implicit::Grid grid_for(const Mesh& m, int n) {
+  BoundingBox box = bounding_box(m);
+  const double pad = 0.1 * box.diagonal().maxCoeff();
+  box.min -= Vec3d::Constant(pad);
+  box.max += Vec3d::Constant(pad);
+  return implicit::make_grid(box, n);
+}
+
+double seconds(const std::function<void()>& f) { return best_seconds(1, f); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string data = argc > 1 ? argv[1] : "tests/data";
+  openvdb::initialize();
+  tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
+  omp_set_num_threads(1);
+  std::vector<Model> models;
+  implicit::NodePtr csg_scene;
+  models.push_back({"bunny", io::read_mesh_file(data + "/bun_zipper.ply")});
+  {
+    // The README's CSG scene (blended spheres minus a cylinder), meshed finely.
+    using namespace implicit;
+    const auto blob = blend(BlendMode::Union, 6, {sphere(Vec3d(-0.6, 0, 0), 1), sphere(Vec3d(0.8, 0, 0), 0.8)});
+    const auto drill = transform(cylinder(Vec3d::Zero(), Vec3d(0, 0, 1), 0.3, 0), affine_matrix(Vec3d::Zero(), Vec3d(90, 0, 0), Vec3d::Ones()));
+    const auto csg = csg_difference({blob, drill});
+    csg_scene = csg;
+    BoundingBox b = *csg->bounds();
+    b.min -= Vec3d::Constant(0.1);
+    b.max += Vec3d::Constant(0.1);
+    Progress p;
+    models.push_back({"csg", marching_cubes(*csg, make_grid(b, 300), 0, 1e-4, p, nullptr, false)});
+  }
+  std::printf("| model | grid | operation | Facet s | OpenVDB s | ratio (Facet/OpenVDB) |\n|---|---|---|---|---|---|\n");
+  std::string dense_rows;
+  for (const Model& m : models) {
+    std::vector<openvdb::Vec3s> points;
+    std::vector<openvdb::Vec3I> tris;
+    for (const Vec3f& p : m.mesh.positions) points.emplace_back(p.x(), p.y(), p.z());
+    const Mesh tri = triangulate(m.mesh);
+    for (std::size_t f = 0; f < tri.num_faces(); ++f) {
+      const auto c = tri.face(f);
+      tris.emplace_back(c[0], c[1], c[2]);
+    }
+    for (int n : {128, 256}) {
+      const implicit::Grid g = grid_for(m.mesh, n);
+      const double h = g.spacing;
+      const BoundingBox box = bounding_box(m.mesh);
+      const Vec3d centre = 0.5 * (box.min + box.max);
+      const double radius = 0.35 * box.diagonal().maxCoeff();
+      auto row = [&](const char* op, double ours, double peer) {
+        std::printf("| %s | %d³ | %s | %.3f | %.3f | %.2f |\n", m.name.c_str(), n, op, ours, peer, ours / peer);
+        std::fflush(stdout);
+      };
+      // OpenVDB: voxel size h, world positions.
+      const auto xform = openvdb::math::Transform::createLinearTransform(h);
+      openvdb::FloatGrid::Ptr vdb;
+      const double peer_source = seconds([&] { vdb = openvdb::tools::meshToLevelSet<openvdb::FloatGrid>(*xform, points, tris, 3.0f); });
+      Progress p;
+      levelset::LevelSet ls(g, 3);
+      const double our_source = seconds([&] { ls.set_from_mesh(m.mesh, p); });
+      row("signed distance from the mesh", our_source, peer_source);
+      {
+        auto copy = vdb->deepCopy();
+        openvdb::tools::LevelSetFilter<openvdb::FloatGrid> filter(*copy);
+        const double peer = seconds([&] { filter.offset(float(-2 * h)); });
+        levelset::LevelSet mine = ls;
+        const double ours = seconds([&] { mine.offset(2 * h, p); });
+        row("dilate by 2 voxels", ours, peer);
+      }
+      {
+        auto copy = vdb->deepCopy();
+        openvdb::tools::LevelSetFilter<openvdb::FloatGrid> filter(*copy);
+        const double peer = seconds([&] { for (int i = 0; i < 10; ++i) filter.meanCurvature(); });
+        levelset::LevelSet mine = ls;
+        const double ours = seconds([&] { mine.mean_curvature_flow(10, 0, p); });
+        row("mean curvature, 10 iterations", ours, peer);
+      }
+      {
+        // Toward a sphere, for a time of 2 voxels of motion at unit speed.
+        auto copy = vdb->deepCopy();
+        auto target = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(float(radius), openvdb::Vec3f(float(centre.x()), float(centre.y()), float(centre.z())), float(h), 3.0f);
+        openvdb::tools::LevelSetMorphing<openvdb::FloatGrid> morph(*copy, *target);
+        const double peer = seconds([&] { morph.advect(0, 2 * h); });
+        levelset::LevelSet mine = ls;
+        const auto sphere = implicit::sphere(centre, radius);
+        const double ours = seconds([&] { mine.morph(*sphere, 2 * h, p); });
+        row("morph toward a sphere, 2 voxels", ours, peer);
+      }
+    }
+  }
+  // Narrow band against dense, Facet alone, from the CSG scene itself (a dense grid from the
+  // mesh would spend minutes on distances the comparison does not need).
+  for (int n : {128, 256}) {
+    const implicit::Grid g = grid_for(models[1].mesh, n);
+    const double h = g.spacing;
+    Progress p;
+    levelset::LevelSet narrow(g, 3), dense(g, 0);
+    narrow.set_from(*csg_scene, p);
+    dense.set_from(*csg_scene, p);
+    levelset::LevelSet a = narrow, b = dense;
+    const double narrow_offset = seconds([&] { a.offset(2 * h, p); });
+    const double dense_offset = seconds([&] { b.offset(2 * h, p); });
+    levelset::LevelSet c = narrow, d = dense;
+    const double narrow_mcf = seconds([&] { c.mean_curvature_flow(10, 0, p); });
+    const double dense_mcf = seconds([&] { d.mean_curvature_flow(10, 0, p); });
+    char line[512];
+    std::snprintf(line, sizeof line, "| csg | %d³ | %.3f / %.3f (%.1f×) | %.3f / %.3f (%.1f×) | %.0f / %.0f MB |\n", n, dense_offset,
+                  narrow_offset, dense_offset / narrow_offset, dense_mcf, narrow_mcf, dense_mcf / narrow_mcf, dense.memory_bytes() / 1e6,
+                  narrow.memory_bytes() / 1e6);
+    dense_rows += line;
+  }
+  std::printf("\nNarrow band (3 voxels) against dense, Facet, one thread: dense s / narrow s.\n\n");
+  std::printf("| model | grid | dilate by 2 voxels | mean curvature, 10 iterations | memory, dense / narrow |\n|---|---|---|---|---|\n%s", dense_rows.c_str());
+}
