@@ -348,9 +348,10 @@ TEST(Api, LevelsetJob) {
   const Mesh out = io::read_mesh(s.client->Get(("/v1/jobs/" + done["id"].get<std::string>() + "/result").c_str())->body, io::Format::Glb, "l.glb");
   EXPECT_EQ(out.num_faces(), rep["triangles"].get<std::size_t>());
   // From an input mesh instead of a scene: an icosphere of radius 0.5, dilated by 0.1.
-  const std::string ball = upload(*s.client, io::write_mesh(testing::icosphere(5, 0.5), io::Format::Ply), "?format=ply");
+  // (Small: this suite also runs under ASan in a Debug build.)
+  const std::string ball = upload(*s.client, io::write_mesh(testing::icosphere(4, 0.5), io::Format::Ply), "?format=ply");
   done = submit(*s.client, {{"type", "levelset"}, {"input", {{"mesh", ball}}},
-                            {"params", {{"resolution", 64}, {"operations", {{{"op", "dilate"}, {"distance", 0.1}}}}}}}, "?wait=60");
+                            {"params", {{"resolution", 40}, {"operations", {{{"op", "dilate"}, {"distance", 0.1}}}}}}}, "?wait=120");
   ASSERT_EQ(done["status"], "succeeded") << done.dump();
   EXPECT_EQ(done["result"]["report"]["watertight"], true);
   EXPECT_NEAR(done["result"]["report"]["volume"].get<double>(), 4.0 / 3 * std::numbers::pi * 0.216, 0.03 * 4.0 / 3 * std::numbers::pi * 0.216);

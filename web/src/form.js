@@ -82,9 +82,11 @@ export class JobForm {
 
     if (Array.isArray(s.enum)) {
       control = el('select', { id, name: pointer, 'aria-describedby': described });
+      // Without a default the choice may stay unmade (e.g. a levelset's optional slice).
+      if (def === undefined) control.append(el('option', { value: '', text: 'not set' }));
       for (const v of s.enum) control.append(el('option', { value: String(v), text: String(v) }));
-      get = () => control.value;
-      set = (v) => { control.value = String(v); };
+      get = () => (control.value === '' ? undefined : control.value);
+      set = (v) => { control.value = v === undefined || v === null ? '' : String(v); };
     } else if (s.type === 'boolean') {
       control = el('input', { id, type: 'checkbox', name: pointer, 'aria-describedby': described });
       get = () => control.checked;

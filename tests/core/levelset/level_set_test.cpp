@@ -235,14 +235,18 @@ std::pair<double, double> brute_force(const std::vector<std::array<Vec3d, 3>>& t
   return {best, omega / (4 * kPi)};
 }
 
+// A grid over the mesh's box padded by `pad` of its longest side.
+implicit::Grid padded_grid(const Mesh& mesh, double pad, int resolution) {
+  BoundingBox box = bounding_box(mesh);
+  box.min -= Vec3d::Constant(pad * box.diagonal().maxCoeff());
+  box.max += Vec3d::Constant(pad * box.diagonal().maxCoeff());
+  return implicit::make_grid(box, resolution);
+}
+
 TEST(LevelSet, MeshSignedDistanceMatchesBruteForce) {
   // eight.off: closed, genus 2. Every band sample is the exact distance with the right side.
   const Mesh mesh = io::read_mesh_file(testing::data_path("eight.off"));
-  BoundingBox box = bounding_box(mesh);
-  const double pad = 0.15 * box.diagonal().maxCoeff();
-  box.min -= Vec3d::Constant(pad);
-  box.max += Vec3d::Constant(pad);
-  const implicit::Grid g = implicit::make_grid(box, 48);
+  const implicit::Grid g = padded_grid(mesh, 0.15, 48);
   LevelSet ls(g, 3);
   Progress p;
   ls.set_from_mesh(mesh, p);
@@ -271,11 +275,7 @@ TEST(LevelSet, BunnyWithHolesGetsAClosedInside) {
   // The scan has five holes in its base: the winding number still tells inside from outside,
   // and the zero set caps the holes.
   const Mesh bunny = io::read_mesh_file(testing::data_path("bun_zipper.ply"));
-  BoundingBox box = bounding_box(bunny);
-  const double pad = 0.1 * box.diagonal().maxCoeff();
-  box.min -= Vec3d::Constant(pad);
-  box.max += Vec3d::Constant(pad);
-  LevelSet ls(implicit::make_grid(box, 96), 3);
+  LevelSet ls(padded_grid(bunny, 0.1, 96), 3);
   Progress p;
   ls.set_from_mesh(bunny, p);
   const AnalysisReport r = report_of(mesh_of(ls));
