@@ -174,11 +174,15 @@ bool Simulation::finite() const {
   return true;
 }
 
-double Simulation::stable_dt() const {
+double Simulation::max_face_component() const {
   double most = 0;
   for (const auto& u : u_)
     for (double x : u) most = std::max(most, std::abs(x));
-  const double speed = std::sqrt(3.0) * most + std::sqrt(5 * h_ * settings_.gravity.norm());
+  return most;
+}
+
+double Simulation::stable_dt() const {
+  const double speed = std::sqrt(3.0) * max_face_component() + std::sqrt(5 * h_ * settings_.gravity.norm());
   return speed > 0 ? settings_.cfl * h_ / speed : 1e30;
 }
 
@@ -437,10 +441,7 @@ void Simulation::substep(double dt, Progress& progress, FrameReport* report) {
   FrameReport& r = report ? *report : unused;
   // 1. The free surface moves with the flow of the step's start.
   const auto t0 = clock::now();
-  double most = 0;
-  for (const auto& u : u_)
-    for (double x : u) most = std::max(most, std::abs(x));
-  phi_.advect_step([this](const Vec3d& p) { return velocity(p); }, std::sqrt(3.0) * most, dt, progress);
+  phi_.advect_step([this](const Vec3d& p) { return velocity(p); }, std::sqrt(3.0) * max_face_component(), dt, progress);
   classify();
   r.surface_seconds += seconds_since(t0);
   // 2. Self-advection, 3. gravity, 4. walls.

@@ -118,6 +118,8 @@ class Simulation {
     return (std::size_t(k) * d[1] + j) * d[0] + i;
   }
   double interpolate(int axis, const Vec3d& p) const;
+  //! The largest |face velocity component| over the whole grid (the CFL speed).
+  double max_face_component() const;
   void classify();
   void enforce_walls();
   void advect_velocity(double dt);

@@ -674,7 +674,6 @@ std::string write_gltf(const std::vector<SceneNode>& nodes, const WriteOptions& 
   int material = node.overlay ? 1 : 0;
   if (node.png) {
     // The image, its texture and an unshaded-looking material of its own.
-    pad4(w.bin, '\0');
     const int view = w.add_view(node.png->data(), node.png->size(), 0);
     if (!w.doc.contains("images")) {
       w.doc["images"] = json::array();

@@ -148,9 +148,9 @@ struct Setup {
 };
 
 // Everything a job needs before it runs; ParamErrors (pointers under /params) otherwise.
-// `mesh`: the input, when the job has one (null in checks, which run before it is read:
-// then `has_input` says whether it will come).
-Setup setup(const json& p, bool has_input, const Mesh* mesh = nullptr) {
+// `input_box`: the input mesh's box, when the job has one (null in checks, which run before
+// it is read: then `has_input` says whether it will come).
+Setup setup(const json& p, bool has_input, const BoundingBox* input_box = nullptr) {
   if (p.contains("source") && has_input)
     bad("/params/source", "give either a source scene or an input mesh, not both");
   if (!p.contains("source") && !has_input)
@@ -161,10 +161,10 @@ Setup setup(const json& p, bool has_input, const Mesh* mesh = nullptr) {
   BoundingBox box;
   if (p.contains("bounds")) {
     box = bounds_of(p);
-  } else if (has_input && !mesh) {
+  } else if (has_input && !input_box) {
     box = {Vec3d::Zero(), Vec3d::Ones()};  // a check: the mesh's box is not known yet
   } else {
-    const auto own = mesh ? std::optional<BoundingBox>(bounding_box(*mesh)) : s.source->bounds();
+    const auto own = input_box ? std::optional<BoundingBox>(*input_box) : s.source->bounds();
     if (!own || own->empty()) bad("/params/bounds", "the source is unbounded (a plane, a gyroid, ...) or empty: give bounds");
     double grow = 0;
     for (const Op& op : s.ops)
@@ -181,7 +181,7 @@ Setup setup(const json& p, bool has_input, const Mesh* mesh = nullptr) {
     resolution = int(n);
   }
   s.grid = implicit::make_grid(box, resolution);
-  if (p.contains("slice") && p["slice"].contains("position") && !(has_input && !mesh)) {
+  if (p.contains("slice") && p["slice"].contains("position") && !(has_input && !input_box)) {
     const int axis = p["slice"].value("axis", std::string("x"))[0] - 'x';
     const double lo = s.grid.origin[axis], hi = lo + (s.grid.samples[axis] - 1) * s.grid.spacing;
     const double position = p["slice"]["position"].get<double>();
@@ -204,15 +204,15 @@ std::vector<ParamError> check_levelset(const json& p, bool has_input) {
 
 JobSize levelset_size(const json& input_stats, const json& p) {
   if (input_stats.is_null()) return {0, setup(p, false).grid.cells()};
-  // The grid over the input's box, from its stats.
-  Mesh box;
-  for (const char* corner : {"min", "max"})
-    if (input_stats.contains("bbox")) box.positions.push_back(vec3_of(input_stats["bbox"][corner]).cast<float>());
+  // The grid over the input's box, from its stats (an empty mesh has none).
+  BoundingBox box;
+  if (input_stats.contains("bbox")) box = {vec3_of(input_stats["bbox"]["min"]), vec3_of(input_stats["bbox"]["max"])};
   return {0, setup(p, true, &box).grid.cells()};
 }
 
 JobResult run_levelset(const Mesh* input, const json& params, Progress& progress) {
-  Setup s = setup(params, input != nullptr, input);
+  const BoundingBox input_box = input ? bounding_box(*input) : BoundingBox{};
+  Setup s = setup(params, input != nullptr, input ? &input_box : nullptr);
   LevelSet ls(s.grid, params["narrow_band"].get<int>());
   const std::size_t parts = s.ops.size() + 2;
   json steps = json::array();
