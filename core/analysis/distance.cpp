@@ -32,15 +32,21 @@ Vec3d closest_point_on_triangle(const Vec3d& p, const Vec3d& a, const Vec3d& b, 
   return a + ab * v + ac * w;
 }
 
-SurfaceDistance::SurfaceDistance(const Mesh& mesh) {
-  BoundingBox box;
+std::vector<std::array<Vec3d, 3>> triangle_soup(const Mesh& mesh) {
+  std::vector<std::array<Vec3d, 3>> tris;
+  tris.reserve(mesh.corners.size() / 3);
   for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
     auto c = mesh.face(f);
-    for (std::size_t i = 1; i + 1 < c.size(); ++i) {
-      tris_.push_back({mesh.positions[c[0]].cast<double>(), mesh.positions[c[i]].cast<double>(), mesh.positions[c[i + 1]].cast<double>()});
-      for (const Vec3d& q : tris_.back()) box.add(q);
-    }
+    for (std::size_t i = 1; i + 1 < c.size(); ++i)
+      tris.push_back({mesh.positions[c[0]].cast<double>(), mesh.positions[c[i]].cast<double>(), mesh.positions[c[i + 1]].cast<double>()});
   }
+  return tris;
+}
+
+SurfaceDistance::SurfaceDistance(const Mesh& mesh) : tris_(triangle_soup(mesh)) {
+  BoundingBox box;
+  for (const auto& t : tris_)
+    for (const Vec3d& q : t) box.add(q);
   if (tris_.empty()) return;
   const Vec3d ext = box.diagonal().cwiseMax(1e-12);
   // About two triangles per cell along the surface.
@@ -210,6 +216,35 @@ double WindingNumber::operator()(const Vec3d& p) const {
     }
   }
   return omega / (4 * std::numbers::pi);
+}
+
+double WindingNumber::distance(const Vec3d& p) const {
+  double best2 = std::numeric_limits<double>::infinity();
+  if (nodes_.empty()) return best2;
+  auto box_distance2 = [&p](const Node& n) { return (p - p.cwiseMax(n.lo).cwiseMin(n.hi)).squaredNorm(); };
+  // Depth first, the nearer child first, pruning boxes farther than the best so far.
+  std::pair<std::uint32_t, double> stack[128];
+  int top = 0;
+  stack[top++] = {0, box_distance2(nodes_[0])};
+  while (top > 0) {
+    const auto [id, d2] = stack[--top];
+    if (d2 >= best2) continue;
+    const Node& n = nodes_[id];
+    if (n.left == 0 || top + 2 > 128) {
+      for (std::uint32_t t = n.begin; t < n.end; ++t)
+        best2 = std::min(best2, (closest_point_on_triangle(p, tris_[t][0], tris_[t][1], tris_[t][2]) - p).squaredNorm());
+      continue;
+    }
+    const double dl = box_distance2(nodes_[n.left]), dr = box_distance2(nodes_[n.right]);
+    if (dl < dr) {
+      stack[top++] = {n.right, dr};
+      stack[top++] = {n.left, dl};
+    } else {
+      stack[top++] = {n.left, dl};
+      stack[top++] = {n.right, dr};
+    }
+  }
+  return std::sqrt(best2);
 }
 
 SurfaceDeviation surface_deviation(const Mesh& a, const Mesh& b, bool dense) {

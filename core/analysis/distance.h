@@ -12,6 +12,9 @@ namespace facet {
 //! Closest point on triangle (a, b, c) to p (Ericson, Real-Time Collision Detection §5.1.5).
 Vec3d closest_point_on_triangle(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c);
 
+//! The faces of `mesh` as triangles (polygons fan-triangulated), in double precision.
+std::vector<std::array<Vec3d, 3>> triangle_soup(const Mesh& mesh);
+
 class SurfaceDistance {
  public:
   //! Indexes the faces of `mesh` (polygons are fan-triangulated).
@@ -42,11 +45,15 @@ class SurfaceDistance {
 //! and near ½ across a hole, so w > ½ is a sensible inside for meshes with gaps. Evaluated
 //! over a bounding volume hierarchy: a cluster far from p (farther than `beta` times its
 //! radius) counts as its dipole, its area-weighted normal at its centroid (Barill et al.
-//! 2018, first order); nearer ones triangle by triangle. Thread-safe.
+//! 2018, first order); nearer ones triangle by triangle. The same hierarchy answers
+//! nearest-triangle queries, whose cost does not grow with the distance from the surface.
+//! Thread-safe.
 class WindingNumber {
  public:
   explicit WindingNumber(const std::vector<std::array<Vec3d, 3>>& triangles, double beta = 2.0);
   double operator()(const Vec3d& p) const;
+  //! The exact distance from p to the nearest triangle (infinity without triangles).
+  double distance(const Vec3d& p) const;
 
  private:
   struct Node {

@@ -3,9 +3,12 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <mutex>
 #include <numbers>
 
+#include "core/analysis/distance.h"
 #include "core/mesh/errors.h"
+#include "core/mesh/mesh.h"
 
 namespace facet::implicit {
 
@@ -212,6 +215,32 @@ class Gyroid final : public Node {
   double s_;
 };
 
+// The signed distance to a mesh: the hierarchy is built from the triangles on first use.
+class MeshDistance final : public Node {
+ public:
+  MeshDistance(std::function<std::shared_ptr<const Mesh>()> load, const BoundingBox& box) : load_(std::move(load)), box_(box) {}
+  double value(const Vec3d& p) const override {
+    const WindingNumber& h = hierarchy();
+    const double d = h.distance(p);
+    return h(p) > 0.5 ? -d : d;
+  }
+  bool is_distance_bound() const override { return true; }
+  std::optional<BoundingBox> bounds() const override { return box_; }
+  std::string kind() const override { return "mesh"; }
+
+ private:
+  const WindingNumber& hierarchy() const {
+    std::call_once(once_, [this] {
+      hierarchy_ = std::make_unique<WindingNumber>(triangle_soup(*load_()));
+    });
+    return *hierarchy_;
+  }
+  std::function<std::shared_ptr<const Mesh>()> load_;
+  BoundingBox box_;
+  mutable std::once_flag once_;
+  mutable std::unique_ptr<WindingNumber> hierarchy_;
+};
+
 class Transform final : public Node {
  public:
   Transform(NodePtr child, const Eigen::Matrix4d& m) : child_(std::move(child)), m_(m), inv_(m.inverse()) {
@@ -407,6 +436,11 @@ NodePtr quadric(const Eigen::Matrix4d& q) {
   require(q.allFinite(), "quadric: the matrix must be finite");
   require((q + q.transpose()).norm() > 0, "quadric: the matrix must not be (anti)symmetric zero");
   return std::make_shared<Quadric>(q);
+}
+
+NodePtr mesh_distance(std::function<std::shared_ptr<const Mesh>()> load, const BoundingBox& box) {
+  require(static_cast<bool>(load) && !box.empty(), "mesh: the mesh is empty");
+  return std::make_shared<MeshDistance>(std::move(load), box);
 }
 
 NodePtr gyroid(double scale) {

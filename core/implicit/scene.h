@@ -17,12 +17,17 @@
 // CSG, blends and similarity transforms of them) reports is_distance_bound(); marching
 // cubes uses that to skip space far from the surface.
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "core/mesh/types.h"
+
+namespace facet {
+struct Mesh;
+}
 
 namespace facet::implicit {
 
@@ -55,6 +60,12 @@ NodePtr plane(const Vec3d& normal, double offset);
 NodePtr quadric(const Eigen::Matrix4d& q);
 //! sin x cos y + sin y cos z + sin z cos x at p·scale (a triply periodic surface).
 NodePtr gyroid(double scale);
+
+//! The signed distance to a triangle mesh: exact distance to its faces, negative where the
+//! generalised winding number is above ½ (so a mesh with small holes still has an inside).
+//! `box` is the mesh's bounding box; the mesh is read by `load` on the first evaluation, so a
+//! scene can be parsed and checked without reading it.
+NodePtr mesh_distance(std::function<std::shared_ptr<const Mesh>()> load, const BoundingBox& box);
 
 //! An affine transform of `child` (InvalidInput when M is singular or not affine).
 NodePtr transform(NodePtr child, const Eigen::Matrix4d& m);

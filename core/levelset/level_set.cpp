@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "core/analysis/analyze.h"
@@ -26,6 +27,41 @@ inline double godunov(const double a[3], const double b[3], bool outward) {
   }
   return std::sqrt(s);
 }
+
+// A field's values at the grid's samples, each computed once, when first asked for, in
+// blocks allocated as the front reaches them: a morph toward a mesh costs one distance query
+// per sample rather than one per sample and step. Thread-safe.
+class SampleCache {
+ public:
+  SampleCache(const implicit::Node& field, const implicit::Grid& grid, const std::array<int, 3>& blocks)
+      : field_(field), grid_(grid), nb_(blocks), blocks_(std::size_t(blocks[0]) * blocks[1] * blocks[2]) {}
+  ~SampleCache() {
+    for (auto& b : blocks_) delete[] b.load(std::memory_order_relaxed);
+  }
+  double operator()(int i, int j, int k) {
+    std::atomic<float*>& slot = blocks_[(std::size_t(k / kBlock) * nb_[1] + j / kBlock) * nb_[0] + i / kBlock];
+    float* block = slot.load(std::memory_order_acquire);
+    if (!block) {
+      float* fresh = new float[kBlockVoxels];
+      std::fill(fresh, fresh + kBlockVoxels, std::numeric_limits<float>::quiet_NaN());
+      if (slot.compare_exchange_strong(block, fresh, std::memory_order_acq_rel)) block = fresh;
+      else delete[] fresh;  // another thread's block won
+    }
+    std::atomic_ref<float> v(block[local_index(i, j, k)]);
+    float x = v.load(std::memory_order_relaxed);
+    if (std::isnan(x)) {
+      x = float(field_.value(grid_.point(i, j, k)));
+      v.store(x, std::memory_order_relaxed);
+    }
+    return x;
+  }
+
+ private:
+  const implicit::Node& field_;
+  const implicit::Grid& grid_;
+  std::array<int, 3> nb_;
+  std::vector<std::atomic<float*>> blocks_;
+};
 
 }  // namespace
 
@@ -449,9 +485,10 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
   const double ramp = (dense() ? 3 : band_) * h;  // speed −φ_target / ramp, clamped to [−1, 1]
   const int steps = int(std::ceil(time / (0.45 * h)));
   const double dt = time / steps;
+  SampleCache target_at(target, grid_, nb_);
   run_steps(steps, motion_budget(), "morph", progress, [&] {
     const double moved = step([&](int i, int j, int k, float phi) {
-      const double f = -std::clamp(target.value(grid_.point(i, j, k)) / ramp, -1.0, 1.0);
+      const double f = -std::clamp(target_at(i, j, k) / ramp, -1.0, 1.0);
       if (f == 0) return double(phi);
       const double c = phi;
       const double a[3] = {(c - at(i - 1, j, k)) / h, (c - at(i, j - 1, k)) / h, (c - at(i, j, k - 1)) / h};

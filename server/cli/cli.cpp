@@ -8,12 +8,15 @@
 #include <ctime>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "core/io/mesh_io.h"
 #include "server/cli/progress_bar.h"
+#include "core/mesh/mesh_ops.h"
 #include "server/jobs/registry.h"
+#include "server/jobs/scene_json.h"
 #include "server/jobs/store.h"
 
 namespace facet::cli {
@@ -157,12 +160,40 @@ Args parse_args(int argc, char** argv, int first) {
   return a;
 }
 
-// Runs a job document; input.mesh is a file path (relative paths also tried against `base`).
+// A mesh file path of a job document: relative paths are tried against the working
+// directory, then against `base` (the folder of the document).
+std::string mesh_path(const std::string& ref, const std::filesystem::path& base) {
+  std::filesystem::path p = ref;
+  if (p.is_relative() && !std::filesystem::exists(p) && std::filesystem::exists(base / p)) p = base / p;
+  return p.string();
+}
+
+// Scene `mesh` nodes name mesh files, each read once, when the document is checked.
+class MeshFiles final : public jobs::SceneMeshes {
+ public:
+  explicit MeshFiles(std::filesystem::path base) : base_(std::move(base)) {}
+  Found find(const std::string& ref) const override {
+    const std::string path = mesh_path(ref, base_);
+    std::shared_ptr<const Mesh>& mesh = read_[path];
+    if (!mesh) {
+      if (!std::filesystem::is_regular_file(path)) throw InvalidInput("no mesh file '" + ref + "'");
+      mesh = std::make_shared<const Mesh>(io::read_mesh_file(path));
+    }
+    return {bounding_box(*mesh), [m = mesh] { return m; }};
+  }
+
+ private:
+  std::filesystem::path base_;
+  mutable std::map<std::string, std::shared_ptr<const Mesh>> read_;
+};
+
+// Runs a job document; input.mesh and scene mesh nodes are file paths (see mesh_path).
 int execute(const json& doc, const std::string& source, const std::filesystem::path& base, const Args& args,
             bool human_info) {
   jobs::JobSpec spec;
+  const MeshFiles scene_meshes(base);
   try {
-    spec = jobs::parse_job(doc);
+    spec = jobs::parse_job(doc, &scene_meshes);
   } catch (const jobs::ParamErrors& e) {
     throw InvalidInput(source + ": " + e.what());
   }
@@ -175,15 +206,14 @@ int execute(const json& doc, const std::string& source, const std::filesystem::p
   std::optional<Mesh> input;
   std::string input_path;
   if (spec.mesh) {
-    std::filesystem::path p = *spec.mesh;
-    if (p.is_relative() && !std::filesystem::exists(p) && std::filesystem::exists(base / p)) p = base / p;
-    input_path = p.string();
+    input_path = mesh_path(*spec.mesh, base);
     input = io::read_mesh_file(input_path);
   }
   jobs::JobLimits limits;
   if (const char* v = std::getenv("FACET_MAX_FACES")) limits.max_faces = std::strtoull(v, nullptr, 10);
   if (const char* v = std::getenv("FACET_MAX_GRID_CELLS")) limits.max_grid_cells = std::strtoull(v, nullptr, 10);
-  jobs::check_job_size(*spec.type, input ? jobs::mesh_stats(*input) : json(), spec.params, limits);
+  const jobs::JobInputs inputs{input ? &*input : nullptr, input.has_value(), &scene_meshes};
+  jobs::check_job_size(*spec.type, input ? jobs::mesh_stats(*input) : json(), spec.params, inputs, limits);
   if (!args.out.empty() && io::format_from_path(args.out) == io::Format::Unknown)
     throw UsageError(args.out + ": unknown output format (use .glb, .gltf, .obj, .ply, .off or .stl)");
 
@@ -192,7 +222,7 @@ int execute(const json& doc, const std::string& source, const std::filesystem::p
   std::signal(SIGINT, on_sigint);
   const auto t0 = std::chrono::steady_clock::now();
   rec.started_at = jobs::iso_time_now();
-  jobs::JobResult result = spec.type->run(input ? &*input : nullptr, spec.params, progress);
+  jobs::JobResult result = spec.type->run(inputs, spec.params, progress);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   progress.finish();
   g_progress = nullptr;

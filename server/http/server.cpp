@@ -444,7 +444,7 @@ struct Server::Impl {
     std::optional<double> wait = query_number(req, "wait");
     if (wait && (*wait < 0 || *wait > 600))
       throw HttpError(400, "Bad query parameter", "wait must be in 0..600 seconds", json::array({{{"pointer", "?wait"}, {"message", "must be in 0..600"}}}));
-    const jobs::JobSpec spec = jobs::parse_job(doc);
+    const jobs::JobSpec spec = jobs::parse_job(doc, &manager->scene_meshes());
     if (stopping) throw HttpError(503, "Service Unavailable", "the server is shutting down");
     JobRecord r = manager->submit(spec);
     res.set_header("Location", "/v1/jobs/" + r.id);

@@ -53,12 +53,12 @@ json report_json(const AnalysisReport& r, const AnalyzeOptions& o) {
   return j;
 }
 
-JobResult run_analyze(const Mesh* input, const json& params, Progress& progress) {
+JobResult run_analyze(const JobInputs& in, const json& params, Progress& progress) {
   AnalyzeOptions o;
   o.curvature = params["curvature"] == "barycentric" ? VertexArea::Barycentric : VertexArea::Voronoi;
   const std::string c = params["color_by"];
   o.color_by = c == "gaussian" ? ColorBy::Gaussian : c == "mean" ? ColorBy::Mean : ColorBy::None;
-  AnalysisResult r = analyze(*input, o, progress);
+  AnalysisResult r = analyze(*in.mesh, o, progress);
   JobResult out;
   out.report = report_json(r.report, o);
   out.mesh = std::move(r.mesh);

@@ -18,7 +18,7 @@ json convert_schema() {
        {"normals", bool_param(d.normals, "glTF: add smooth vertex normals when the mesh has none.")}});
 }
 
-JobResult run_convert(const Mesh* input, const json& params, Progress& progress) {
+JobResult run_convert(const JobInputs& in, const json& params, Progress& progress) {
   progress.update("convert", 0.0);
   JobResult out;
   out.write.draco = params["draco"];
@@ -27,7 +27,7 @@ JobResult run_convert(const Mesh* input, const json& params, Progress& progress)
   out.write.texcoord_bits = params["texcoord_bits"];
   out.write.color_bits = params["color_bits"];
   out.write.normals = params["normals"];
-  out.mesh = *input;
+  out.mesh = *in.mesh;
   out.report = {{"draco", out.write.draco}, {"position_bits", out.write.position_bits},
                 {"normal_bits", out.write.normal_bits}, {"texcoord_bits", out.write.texcoord_bits},
                 {"color_bits", out.write.color_bits}, {"normals", out.write.normals}};

@@ -26,7 +26,7 @@ json curve_schema() {
        {"tube_segments", int_param(d.tube_segments, 3, 256, "Vertices around the tube.")}});
 }
 
-std::vector<ParamError> check_curve(const json& p, bool /*has_input*/) {
+std::vector<ParamError> check_curve(const json& p, const JobInputs& /*in*/) {
   std::vector<ParamError> e;
   if (!p.contains("points")) e.push_back({"/params/points", "is required"});
   const std::string kind = p.value("kind", "bezier");
@@ -42,7 +42,7 @@ std::vector<ParamError> check_curve(const json& p, bool /*has_input*/) {
   return e;
 }
 
-JobResult run_curve(const Mesh*, const json& params, Progress& progress) {
+JobResult run_curve(const JobInputs& /*in*/, const json& params, Progress& progress) {
   curves::CurveOptions o;
   const std::string kind = params["kind"];
   o.kind = kind == "hermite" ? curves::Kind::Hermite : kind == "bspline" ? curves::Kind::BSpline : curves::Kind::Bezier;
@@ -72,7 +72,7 @@ JobResult run_curve(const Mesh*, const json& params, Progress& progress) {
   return out;
 }
 
-JobSize curve_size(const json&, const json& p) {
+JobSize curve_size(const json&, const json& p, const JobInputs& /*in*/) {
   const double n = p.contains("points") ? double(p["points"].size()) : 0;
   const double points = p["method"] == "subdivide" ? n * std::ldexp(1.0, p["levels"].get<int>()) : p["samples"].get<double>();
   const double faces = p["tube_radius"].get<double>() > 0 ? points * p["tube_segments"].get<double>() : 0;

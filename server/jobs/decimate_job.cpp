@@ -27,7 +27,7 @@ json decimate_schema() {
        {"quadric_ellipsoids", int_param(0, 0, 100000, "Add a node with the error ellipsoids of the N vertices with the largest quadric error.")}});
 }
 
-std::vector<ParamError> check_decimate(const json& p, bool /*has_input*/) {
+std::vector<ParamError> check_decimate(const json& p, const JobInputs& /*in*/) {
   std::vector<ParamError> e;
   if (!p.contains("target_ratio") && !p.contains("target_faces") && !p.contains("max_error"))
     e.push_back({"/params", "give at least one of target_ratio, target_faces and max_error"});
@@ -35,7 +35,7 @@ std::vector<ParamError> check_decimate(const json& p, bool /*has_input*/) {
   return e;
 }
 
-JobResult run_decimate(const Mesh* input, const json& params, Progress& progress) {
+JobResult run_decimate(const JobInputs& in, const json& params, Progress& progress) {
   DecimateOptions o;
   if (params.contains("target_ratio")) o.target_ratio = params["target_ratio"].get<double>();
   if (params.contains("target_faces")) o.target_faces = params["target_faces"].get<std::size_t>();
@@ -47,10 +47,10 @@ JobResult run_decimate(const Mesh* input, const json& params, Progress& progress
   o.cost = params["cost"] == "view" ? CollapseCost::View : CollapseCost::Quadric;
   o.eye = vec3_of(params["eye"]);
   o.quadric_ellipsoids = params["quadric_ellipsoids"].get<std::size_t>();
-  DecimateResult r = decimate(*input, o, progress);
+  DecimateResult r = decimate(*in.mesh, o, progress);
   progress.update("measure", 1.0);
-  const SurfaceDeviation dev = surface_deviation(*input, r.mesh, /*dense=*/false);  // vertices: an estimate
-  const double diag = bounding_box(*input).diagonal().norm();
+  const SurfaceDeviation dev = surface_deviation(*in.mesh, r.mesh, /*dense=*/false);  // vertices: an estimate
+  const double diag = bounding_box(*in.mesh).diagonal().norm();
   JobResult out;
   out.report = {{"faces_in", r.report.faces_in},
                 {"faces_out", r.report.faces_out},

@@ -48,11 +48,11 @@ struct Setup {
   int frames = 0;
 };
 
-Setup setup(const json& p) {
+Setup setup(const json& p, const SceneMeshes* meshes) {
   Setup s;
   if (!p.contains("fluid")) bad("/params/fluid", "is required: a scene of the water at the start");
-  s.water = parse_scene(p["fluid"], "/params/fluid");
-  if (p.contains("solids")) s.solids = parse_scene(p["solids"], "/params/solids");
+  s.water = parse_scene(p["fluid"], "/params/fluid", meshes);
+  if (p.contains("solids")) s.solids = parse_scene(p["solids"], "/params/solids", meshes);
   const json& d = p["domain"];
   for (const char* key : {"min", "max"})
     for (const json& x : d[key])
@@ -77,19 +77,19 @@ Setup setup(const json& p) {
   return s;
 }
 
-std::vector<ParamError> check_fluid(const json& p, bool /*has_input*/) {
+std::vector<ParamError> check_fluid(const json& p, const JobInputs& in) {
   // Checks see the params as given; the defaults fill what they leave out.
   static const json schema = fluid_schema();
   try {
-    setup(apply_defaults(schema, p));
+    setup(apply_defaults(schema, p), in.scene_meshes);
   } catch (const ParamErrors& e) {
     return e.errors;
   }
   return {};
 }
 
-JobSize fluid_size(const json&, const json& p) {
-  const Setup s = setup(p);
+JobSize fluid_size(const json&, const json& p, const JobInputs& in) {
+  const Setup s = setup(p, in.scene_meshes);
   const auto n = fluid::grid_cells(s.settings.domain, s.settings.resolution);
   return {0, std::uint64_t(n[0]) * n[1] * n[2]};
 }
@@ -113,8 +113,8 @@ json frame_json(const fluid::FrameReport& r, const Mesh& surface) {
           {"surface_seconds", r.surface_seconds}};
 }
 
-JobResult run_fluid(const Mesh*, const json& params, Progress& progress) {
-  const Setup s = setup(params);
+JobResult run_fluid(const JobInputs& in, const json& params, Progress& progress) {
+  const Setup s = setup(params, in.scene_meshes);
   const auto t0 = std::chrono::steady_clock::now();
   SubProgress start(progress, 0, std::size_t(s.frames));
   fluid::Simulation sim(s.settings, *s.water, s.solids.get(), start);

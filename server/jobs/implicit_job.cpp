@@ -17,7 +17,7 @@ json implicit_schema() {
   return params_schema(
       "implicit",
       "Meshes an implicit scene (primitives, transforms, CSG, super-elliptic blends; inside is negative) with marching cubes: watertight where the surface stays inside the bounds, with normals from the field's gradient.",
-      {{"scene", {{"type", "object"}, {"description", "The scene tree (required): nodes {\"op\": sphere|box|torus|cylinder|cone|plane|quadric|gyroid|union|intersection|difference|blend|transform, ...}."}}},
+      {{"scene", {{"type", "object"}, {"description", "The scene tree (required): nodes {\"op\": sphere|box|torus|cylinder|cone|plane|quadric|gyroid|mesh|union|intersection|difference|blend|transform, ...}."}}},
        {"bounds", bounds_param("The box to mesh; default: the scene's own box padded by 5%.")},
        {"resolution", int_param(128, 2, 8192, "Grid cells along the longest side of the bounds (cubic cells).")},
        {"isovalue", number_param(0, -1e30, 1e30, "The level meshed: the surface f = isovalue.")},
@@ -36,23 +36,23 @@ implicit::Grid job_grid(const implicit::Node& scene, const json& p) {
   return implicit::make_grid(box, p.value("resolution", 128));
 }
 
-std::vector<ParamError> check_implicit(const json& p, bool /*has_input*/) {
+std::vector<ParamError> check_implicit(const json& p, const JobInputs& in) {
   if (!p.contains("scene")) return {{"/params/scene", "is required"}};
   try {
-    job_grid(*parse_scene(p["scene"], "/params/scene"), p);
+    job_grid(*parse_scene(p["scene"], "/params/scene", in.scene_meshes), p);
   } catch (const ParamErrors& e) {
     return e.errors;
   }
   return {};
 }
 
-JobSize implicit_size(const json&, const json& p) {
-  const implicit::Grid g = job_grid(*parse_scene(p["scene"], "/params/scene"), p);
+JobSize implicit_size(const json&, const json& p, const JobInputs& in) {
+  const implicit::Grid g = job_grid(*parse_scene(p["scene"], "/params/scene", in.scene_meshes), p);
   return {0, g.cells()};
 }
 
-JobResult run_implicit(const Mesh*, const json& params, Progress& progress) {
-  const implicit::NodePtr scene = parse_scene(params["scene"], "/params/scene");
+JobResult run_implicit(const JobInputs& in, const json& params, Progress& progress) {
+  const implicit::NodePtr scene = parse_scene(params["scene"], "/params/scene", in.scene_meshes);
   const implicit::Grid grid = job_grid(*scene, params);
   double h = params["gradient_step"];
   if (h <= 0) h = 0.1 * grid.spacing;

@@ -37,8 +37,36 @@ struct JobManager::Live : Progress {
   }
 };
 
+// Scene `mesh` nodes name stored meshes. The box comes from the record's stats; with
+// `read_now` (a run) each mesh is read when the scene is parsed, once per id, so a mesh that
+// cannot be read fails the job there rather than inside the parallel evaluation.
+class JobManager::StoredMeshes final : public SceneMeshes {
+ public:
+  StoredMeshes(JobManager& manager, bool read_now) : manager_(manager), read_now_(read_now) {}
+  Found find(const std::string& id) const override {
+    const std::optional<MeshRecord> rec = manager_.store_.get_mesh(id);
+    if (!rec) throw InvalidInput("no mesh with id '" + id + "'");
+    Found found;
+    if (rec->stats.contains("bbox"))
+      found.box = {vec3_of(rec->stats["bbox"]["min"]), vec3_of(rec->stats["bbox"]["max"])};
+    if (!read_now_) {
+      found.load = [&manager = manager_, r = *rec] { return std::make_shared<const Mesh>(manager.load_mesh(r)); };
+      return found;
+    }
+    std::shared_ptr<const Mesh>& mesh = read_[id];
+    if (!mesh) mesh = std::make_shared<const Mesh>(manager_.load_mesh(*rec));
+    found.load = [mesh] { return mesh; };
+    return found;
+  }
+
+ private:
+  JobManager& manager_;
+  bool read_now_;
+  mutable std::map<std::string, std::shared_ptr<const Mesh>> read_;
+};
+
 JobManager::JobManager(Store& store, const JobRegistry& registry, Limits limits, int workers)
-    : store_(store), registry_(registry), limits_(limits) {
+    : store_(store), registry_(registry), scene_meshes_(std::make_unique<StoredMeshes>(*this, false)), limits_(limits) {
   counts_.duration_buckets = {0.01, 0.05, 0.1, 0.5, 1, 5, 10, 60, 300, 1800, 3600};
   // Jobs that were queued or running when the last process ended run again.
   for (JobRecord j : store_.unfinished_jobs()) {
@@ -63,7 +91,8 @@ JobRecord JobManager::submit(const JobSpec& spec) {
   std::optional<MeshRecord> input;
   if (spec.mesh && !(input = store_.get_mesh(*spec.mesh)))
     throw ParamErrors(std::vector<ParamError>{{"/input/mesh", "no mesh with id '" + *spec.mesh + "'"}});
-  check_job_size(*spec.type, input ? input->stats : json(), spec.params, {limits_.max_faces, limits_.max_grid_cells});
+  check_job_size(*spec.type, input ? input->stats : json(), spec.params, JobInputs{nullptr, spec.mesh.has_value(), scene_meshes_.get()},
+                 {limits_.max_faces, limits_.max_grid_cells});
   auto live = std::make_shared<Live>();
   JobRecord& r = live->rec;
   r.id = random_id("j-");
@@ -230,7 +259,8 @@ void JobManager::run(const std::shared_ptr<Live>& live) {
       live->update("load", 0.0);
       input = load_mesh(*rec);
     }
-    JobResult result = type->run(input ? &*input : nullptr, snapshot.params, *live);
+    const StoredMeshes scene_meshes(*this, true);
+    JobResult result = type->run(JobInputs{input ? &*input : nullptr, input.has_value(), &scene_meshes}, snapshot.params, *live);
     report = result.report;
     if (result.mesh) {
       live->update("encode", 1.0);

@@ -15,6 +15,7 @@
 
 #include "core/mesh/errors.h"
 #include "server/jobs/registry.h"
+#include "server/jobs/scene_json.h"
 #include "server/jobs/store.h"
 
 namespace facet::jobs {
@@ -66,6 +67,9 @@ class JobManager {
                            std::uint64_t bytes, const std::string& source_job = "", const std::string& name = "");
   //! Decodes a stored mesh.
   Mesh load_mesh(const MeshRecord& record);
+  //! The stored meshes that scene `mesh` nodes name, for checking a job before it is
+  //! submitted (the box from the record; the mesh is read only if the scene is evaluated).
+  const SceneMeshes& scene_meshes() const { return *scene_meshes_; }
 
   //! Stops taking jobs; lets running jobs finish for `grace`, then cancels them and puts
   //! them back in the queue (in the store) for the next start.
@@ -82,8 +86,10 @@ class JobManager {
   void run(const std::shared_ptr<Live>& live);
   void finish(const std::shared_ptr<Live>& live);
 
+  class StoredMeshes;
   Store& store_;
   const JobRegistry& registry_;
+  std::unique_ptr<SceneMeshes> scene_meshes_;  // a StoredMeshes for checks
   Limits limits_;
   std::mutex mu_;
   std::condition_variable queue_cv_;

@@ -96,7 +96,7 @@ levelset::Velocity velocity_of(const json& v, const std::string& at, const Bound
   bad(at, "unknown velocity '" + kind + "': constant, rotation or swirl");
 }
 
-std::vector<Op> parse_ops(const json& list, const std::string& base) {
+std::vector<Op> parse_ops(const json& list, const std::string& base, const SceneMeshes* meshes) {
   std::vector<Op> ops;
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string at = base + "/" + std::to_string(i);
@@ -122,7 +122,7 @@ std::vector<Op> parse_ops(const json& list, const std::string& base) {
     } else if (op.op == "morph") {
       op.time = positive(o, "time", at);
       if (!o.contains("target")) bad(at + "/target", "is required (a scene)");
-      op.scene = parse_scene(o["target"], at + "/target");
+      op.scene = parse_scene(o["target"], at + "/target", meshes);
     } else if (op.op == "reinitialize") {
       op.iterations = 20;
       if (o.contains("iterations")) {
@@ -132,7 +132,7 @@ std::vector<Op> parse_ops(const json& list, const std::string& base) {
       }
     } else if (op.op == "union" || op.op == "intersection" || op.op == "difference") {
       if (!o.contains("scene")) bad(at + "/scene", "is required");
-      op.scene = parse_scene(o["scene"], at + "/scene");
+      op.scene = parse_scene(o["scene"], at + "/scene", meshes);
     } else {
       bad(at + "/op", "unknown operation '" + op.op + "': one of " + kOps);
     }
@@ -150,14 +150,14 @@ struct Setup {
 // Everything a job needs before it runs; ParamErrors (pointers under /params) otherwise.
 // `input_box`: the input mesh's box, when the job has one (null in checks, which run before
 // it is read: then `has_input` says whether it will come).
-Setup setup(const json& p, bool has_input, const BoundingBox* input_box = nullptr) {
+Setup setup(const json& p, bool has_input, const SceneMeshes* meshes, const BoundingBox* input_box = nullptr) {
   if (p.contains("source") && has_input)
     bad("/params/source", "give either a source scene or an input mesh, not both");
   if (!p.contains("source") && !has_input)
     bad("/params/source", "is required: a scene, unless the job has an input mesh (input.mesh) to take distances to");
   Setup s;
-  if (p.contains("source")) s.source = parse_scene(p["source"], "/params/source");
-  s.ops = parse_ops(p.value("operations", json::array()), "/params/operations");
+  if (p.contains("source")) s.source = parse_scene(p["source"], "/params/source", meshes);
+  s.ops = parse_ops(p.value("operations", json::array()), "/params/operations", meshes);
   BoundingBox box;
   if (p.contains("bounds")) {
     box = bounds_of(p);
@@ -193,26 +193,26 @@ Setup setup(const json& p, bool has_input, const BoundingBox* input_box = nullpt
   return s;
 }
 
-std::vector<ParamError> check_levelset(const json& p, bool has_input) {
+std::vector<ParamError> check_levelset(const json& p, const JobInputs& in) {
   try {
-    setup(p, has_input);
+    setup(p, in.has_mesh, in.scene_meshes);
   } catch (const ParamErrors& e) {
     return e.errors;
   }
   return {};
 }
 
-JobSize levelset_size(const json& input_stats, const json& p) {
-  if (input_stats.is_null()) return {0, setup(p, false).grid.cells()};
+JobSize levelset_size(const json& input_stats, const json& p, const JobInputs& in) {
+  if (input_stats.is_null()) return {0, setup(p, false, in.scene_meshes).grid.cells()};
   // The grid over the input's box, from its stats (an empty mesh has none).
   BoundingBox box;
   if (input_stats.contains("bbox")) box = {vec3_of(input_stats["bbox"]["min"]), vec3_of(input_stats["bbox"]["max"])};
-  return {0, setup(p, true, &box).grid.cells()};
+  return {0, setup(p, true, in.scene_meshes, &box).grid.cells()};
 }
 
-JobResult run_levelset(const Mesh* input, const json& params, Progress& progress) {
-  const BoundingBox input_box = input ? bounding_box(*input) : BoundingBox{};
-  Setup s = setup(params, input != nullptr, input ? &input_box : nullptr);
+JobResult run_levelset(const JobInputs& in, const json& params, Progress& progress) {
+  const BoundingBox input_box = in.mesh ? bounding_box(*in.mesh) : BoundingBox{};
+  Setup s = setup(params, in.mesh != nullptr, in.scene_meshes, in.mesh ? &input_box : nullptr);
   LevelSet ls(s.grid, params["narrow_band"].get<int>());
   const std::size_t parts = s.ops.size() + 2;
   json steps = json::array();
@@ -227,7 +227,7 @@ JobResult run_levelset(const Mesh* input, const json& params, Progress& progress
   };
   timed("source", 0, [&](Progress& p) {
     if (s.source) ls.set_from(*s.source, p);
-    else ls.set_from_mesh(*input, p);
+    else ls.set_from_mesh(*in.mesh, p);
     return LevelSet::StepReport{};
   });
   const BoundingBox domain{s.grid.origin, s.grid.point(s.grid.samples[0] - 1, s.grid.samples[1] - 1, s.grid.samples[2] - 1)};

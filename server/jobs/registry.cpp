@@ -26,7 +26,7 @@ const JobRegistry& JobRegistry::builtin() {
   return registry;
 }
 
-JobSpec parse_job(const json& doc, const JobRegistry& registry) {
+JobSpec parse_job(const json& doc, const SceneMeshes* scene_meshes, const JobRegistry& registry) {
   if (!doc.is_object()) throw ParamErrors(std::vector<ParamError>{{"", "a job must be a JSON object"}});
   std::vector<ParamError> errors;
   for (auto it = doc.begin(); it != doc.end(); ++it)
@@ -63,7 +63,7 @@ JobSpec parse_job(const json& doc, const JobRegistry& registry) {
   auto perr = validate(spec.type->schema, params, "/params");
   errors.insert(errors.end(), perr.begin(), perr.end());
   if (errors.empty() && spec.type->check)
-    for (ParamError& e : spec.type->check(params, spec.mesh.has_value())) errors.push_back(std::move(e));
+    for (ParamError& e : spec.type->check(params, JobInputs{nullptr, spec.mesh.has_value(), scene_meshes})) errors.push_back(std::move(e));
   if (!errors.empty()) throw ParamErrors(errors);
   spec.params = apply_defaults(spec.type->schema, params);
   return spec;
@@ -73,9 +73,9 @@ JobSpec parse_job(const json& doc, const JobRegistry& registry) {
 
 namespace facet::jobs {
 
-void check_job_size(const JobType& type, const json& input_stats, const json& params, const JobLimits& limits) {
+void check_job_size(const JobType& type, const json& input_stats, const json& params, const JobInputs& in, const JobLimits& limits) {
   if (!type.size) return;
-  const JobSize s = type.size(input_stats, params);
+  const JobSize s = type.size(input_stats, params, in);
   if (s.faces > limits.max_faces)
     throw Unprocessable("the " + type.name + " job would make " + std::to_string(s.faces) + " faces, over the limit of " +
                         std::to_string(limits.max_faces) + " (raise it with --max-faces or FACET_MAX_FACES)");

@@ -17,6 +17,8 @@
 
 namespace facet::jobs {
 
+class SceneMeshes;  // server/jobs/scene_json.h
+
 struct JobResult {
   std::optional<Mesh> mesh;  //!< the result mesh, if the job makes one
   //! Further nodes of the result scene (glTF only), drawn as translucent overlays.
@@ -54,27 +56,34 @@ struct JobLimits {
   std::uint64_t max_grid_cells = std::uint64_t(512) * 512 * 512;
 };
 
+//! What a job reads besides its params.
+struct JobInputs {
+  const Mesh* mesh = nullptr;  //!< input.mesh, decoded; null without one, and in checks (before it is read)
+  bool has_mesh = false;       //!< input.mesh is given
+  //! Finds the meshes that scene `mesh` nodes name; null: such nodes are refused.
+  const SceneMeshes* scene_meshes = nullptr;
+};
+
 struct JobType {
   std::string name;
   std::string summary;
   json schema;              //!< JSON Schema of params, defaults included
   bool needs_mesh = true;   //!< input.mesh is required
-  //! Runs the job on a const input (null when the type needs none) with params that were
-  //! validated and completed with defaults.
-  std::function<JobResult(const Mesh* input, const json& params, Progress& progress)> run;
+  //! Runs the job on its inputs with params that were validated and completed with defaults.
+  std::function<JobResult(const JobInputs& in, const json& params, Progress& progress)> run;
   //! Checks across parameters that a JSON Schema does not express (e.g. "one of"), given
-  //! the params as sent and whether the job has an input mesh; errors name the fields with
-  //! pointers into the job document ("/params/target_ratio"), as the parsers of scenes and
-  //! grids that checks share with the run give them. Optional.
-  std::function<std::vector<ParamError>(const json& params, bool has_input)> check = nullptr;
+  //! the params as sent and the inputs (no input mesh yet: only has_mesh); errors name the
+  //! fields with pointers into the job document ("/params/target_ratio"), as the parsers of
+  //! scenes and grids that checks share with the run give them. Optional.
+  std::function<std::vector<ParamError>(const json& params, const JobInputs& in)> check = nullptr;
   //! Estimates the result's size from the input's mesh_stats (null without input) and
   //! the params, so a job over the limits is refused before it runs. Optional.
-  std::function<JobSize(const json& input_stats, const json& params)> size = nullptr;
+  std::function<JobSize(const json& input_stats, const json& params, const JobInputs& in)> size = nullptr;
   bool accepts_mesh = false;  //!< input.mesh is optional (levelset: a scene or the mesh)
 };
 
 //! Throws Unprocessable when `type`'s estimated size is over `limits`.
-void check_job_size(const JobType& type, const json& input_stats, const json& params, const JobLimits& limits);
+void check_job_size(const JobType& type, const json& input_stats, const json& params, const JobInputs& in, const JobLimits& limits);
 
 class JobRegistry {
  public:
@@ -95,8 +104,9 @@ struct JobSpec {
   json params;                      //!< with defaults applied
 };
 
-//! Parses and validates a job document; throws ParamErrors with pointers into it.
-JobSpec parse_job(const json& doc, const JobRegistry& registry = JobRegistry::builtin());
+//! Parses and validates a job document; throws ParamErrors with pointers into it. Scene
+//! `mesh` nodes are looked up in `scene_meshes` (refused when it is null).
+JobSpec parse_job(const json& doc, const SceneMeshes* scene_meshes = nullptr, const JobRegistry& registry = JobRegistry::builtin());
 
 //! A validated [x, y, z] parameter as a vector.
 inline Vec3d vec3_of(const json& a) { return {a[0].get<double>(), a[1].get<double>(), a[2].get<double>()}; }

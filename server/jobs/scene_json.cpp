@@ -81,17 +81,17 @@ struct Fields {
   }
 };
 
-std::vector<implicit::NodePtr> children(const Fields& f, std::size_t min) {
+std::vector<implicit::NodePtr> children(const Fields& f, std::size_t min, const SceneMeshes* meshes) {
   if (!f.has("children")) fail(f.at("children"), std::string("is required by ") + f.op);
   const json& c = f.node["children"];
   if (!c.is_array() || c.size() < min)
     fail(f.at("children"), "must be an array of at least " + std::to_string(min) + " nodes");
   std::vector<implicit::NodePtr> out;
-  for (std::size_t i = 0; i < c.size(); ++i) out.push_back(parse_scene(c[i], f.at("children") + "/" + std::to_string(i)));
+  for (std::size_t i = 0; i < c.size(); ++i) out.push_back(parse_scene(c[i], f.at("children") + "/" + std::to_string(i), meshes));
   return out;
 }
 
-implicit::NodePtr build(const json& node, const std::string& pointer) {
+implicit::NodePtr build(const json& node, const std::string& pointer, const SceneMeshes* meshes) {
   using namespace implicit;
   if (!node.is_object()) fail(pointer, "a scene node must be an object with an \"op\"");
   if (!node.contains("op") || !node["op"].is_string()) fail(pointer + "/op", "is required (a string)");
@@ -131,18 +131,31 @@ implicit::NodePtr build(const json& node, const std::string& pointer) {
     f.only({"scale"});
     return gyroid(f.number("scale", 1.0));
   }
-  if (op == "mesh") fail(pointer + "/op", "mesh nodes (signed distance to a mesh) are not supported yet; they come with the levelset job");
+  if (op == "mesh") {
+    f.only({"mesh"});
+    if (!f.has("mesh") || !node["mesh"].is_string() || node["mesh"].get<std::string>().empty())
+      fail(f.at("mesh"), "is required by mesh: the id of a stored mesh (in the CLI, a file path)");
+    if (!meshes) fail(f.at("mesh"), "mesh nodes cannot be resolved here (no mesh store)");
+    SceneMeshes::Found found;
+    try {
+      found = meshes->find(node["mesh"].get<std::string>());
+    } catch (const InvalidInput& e) {
+      fail(f.at("mesh"), e.what());
+    }
+    if (found.box.empty()) fail(f.at("mesh"), "the mesh has no faces");
+    return mesh_distance(std::move(found.load), found.box);
+  }
   if (op == "union") {
     f.only({"children"});
-    return csg_union(children(f, 1));
+    return csg_union(children(f, 1, meshes));
   }
   if (op == "intersection") {
     f.only({"children"});
-    return csg_intersection(children(f, 1));
+    return csg_intersection(children(f, 1, meshes));
   }
   if (op == "difference") {
     f.only({"children"});
-    return csg_difference(children(f, 1));
+    return csg_difference(children(f, 1, meshes));
   }
   if (op == "blend") {
     f.only({"mode", "p", "children"});
@@ -150,12 +163,12 @@ implicit::NodePtr build(const json& node, const std::string& pointer) {
     if (mode != "union" && mode != "intersection" && mode != "difference")
       fail(f.at("mode"), "must be one of union, intersection, difference");
     const BlendMode m = mode == "union" ? BlendMode::Union : mode == "intersection" ? BlendMode::Intersection : BlendMode::Difference;
-    return blend(m, f.number("p", 8.0), children(f, 1));
+    return blend(m, f.number("p", 8.0), children(f, 1, meshes));
   }
   if (op == "transform") {
     f.only({"translate", "rotate_deg", "scale", "matrix", "child"});
     if (!f.has("child")) fail(f.at("child"), "is required by transform");
-    NodePtr child = parse_scene(node["child"], f.at("child"));
+    NodePtr child = parse_scene(node["child"], f.at("child"), meshes);
     Eigen::Matrix4d m;
     if (f.has("matrix")) {
       if (f.has("translate") || f.has("rotate_deg") || f.has("scale"))
@@ -176,14 +189,14 @@ implicit::NodePtr build(const json& node, const std::string& pointer) {
     }
   }
   fail(pointer + "/op",
-       "unknown op '" + op + "' (known: sphere, box, torus, cylinder, cone, plane, quadric, gyroid, union, intersection, difference, blend, transform)");
+       "unknown op '" + op + "' (known: sphere, box, torus, cylinder, cone, plane, quadric, gyroid, mesh, union, intersection, difference, blend, transform)");
 }
 
 }  // namespace
 
-implicit::NodePtr parse_scene(const json& node, const std::string& pointer) {
+implicit::NodePtr parse_scene(const json& node, const std::string& pointer, const SceneMeshes* meshes) {
   try {
-    return build(node, pointer);
+    return build(node, pointer, meshes);
   } catch (const ParamErrors&) {
     throw;
   } catch (const InvalidInput& e) {  // degenerate values the core refused

@@ -31,7 +31,7 @@ json subdivide_schema() {
        {"max_pixel_area", number_param(a.max_pixel_area, 0, 1e12, "Adaptive: faces covering at most this many pixels are not refined.")}});
 }
 
-std::vector<ParamError> check_subdivide(const json& p, bool /*has_input*/) {
+std::vector<ParamError> check_subdivide(const json& p, const JobInputs& /*in*/) {
   std::vector<ParamError> e;
   if (p.contains("camera")) {
     const json& c = p["camera"];
@@ -41,7 +41,7 @@ std::vector<ParamError> check_subdivide(const json& p, bool /*has_input*/) {
   return e;
 }
 
-JobSize subdivide_size(const json& stats, const json& p) {
+JobSize subdivide_size(const json& stats, const json& p, const JobInputs& /*in*/) {
   const double faces = stats.value("faces", 0.0), triangles = stats.value("triangles", 0.0);
   const double corners = triangles + 2 * faces;  // Σ (n − 2) + 2 per face
   const int levels = p["levels"];
@@ -52,7 +52,7 @@ JobSize subdivide_size(const json& stats, const json& p) {
   return {static_cast<std::uint64_t>(std::min(out, 1e18)), 0};
 }
 
-JobResult run_subdivide(const Mesh* input, const json& params, Progress& progress) {
+JobResult run_subdivide(const JobInputs& in, const json& params, Progress& progress) {
   const std::string scheme = params["scheme"];
   JobResult out;
   if (scheme == "adaptive") {
@@ -70,7 +70,7 @@ JobResult run_subdivide(const Mesh* input, const json& params, Progress& progres
     o.max_pixel_area = params["max_pixel_area"];
     o.levels = params["levels"];
     AdaptiveReport r;
-    out.mesh = adaptive_subdivide(*input, o, progress, &r);
+    out.mesh = adaptive_subdivide(*in.mesh, o, progress, &r);
     out.report = {{"scheme", scheme},
                   {"faces_per_level", r.faces_per_level},
                   {"faces_culled", {{"frustum", r.culled_frustum}, {"backface", r.culled_backface}, {"screen_area", r.culled_area}}},
@@ -83,7 +83,7 @@ JobResult run_subdivide(const Mesh* input, const json& params, Progress& progres
   o.scheme = scheme == "loop" ? SubdivisionScheme::Loop : SubdivisionScheme::CatmullClark;
   o.levels = params["levels"];
   SubdivideReport r;
-  out.mesh = subdivide(*input, o, progress, &r);
+  out.mesh = subdivide(*in.mesh, o, progress, &r);
   out.report = {{"scheme", scheme},
                 {"faces_per_level", r.faces_per_level},
                 {"faces_culled", {{"frustum", 0}, {"backface", 0}, {"screen_area", 0}}},

@@ -333,6 +333,22 @@ TEST(Api, ImplicitJob) {
   expect_problem(s.client->Post("/v1/jobs", json{{"type", "implicit"}, {"params", json::object()}}.dump(), "application/json"), 400, "/params/scene");
 }
 
+TEST(Api, SceneMeshNodesNameStoredMeshes) {
+  // An uploaded mesh in a scene: its signed distance, cut by a box, meshed by the implicit
+  // job; an unknown id is refused before the job is queued.
+  TestServer s("scene-mesh");
+  const std::string id = upload(*s.client, file_bytes(data_path("eight.off")), "?format=off");
+  const json cut = {{"op", "difference"},
+                    {"children", {{{"op", "mesh"}, {"mesh", id}}, {{"op", "box"}, {"min", {-10, -10, 0}}, {"max", {10, 10, 10}}}}}};
+  json done = submit(*s.client, {{"type", "implicit"}, {"params", {{"scene", cut}, {"resolution", 32}}}}, "?wait=60");
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  EXPECT_EQ(done["result"]["report"]["watertight"], true);
+  EXPECT_EQ(done["result"]["report"]["distance_bound"], true);
+  expect_problem(s.client->Post("/v1/jobs", json{{"type", "implicit"}, {"params", {{"scene", {{"op", "mesh"}, {"mesh", "m-nope"}}}}}}.dump(),
+                                "application/json"),
+                 400, "/params/scene/mesh");
+}
+
 TEST(Api, LevelsetJob) {
   TestServer s("levelset");
   const json source = {{"op", "sphere"}, {"radius", 0.5}};

@@ -248,6 +248,14 @@ test('an implicit preset and subdivisions, adaptive with the view\'s camera', as
   assert.equal(await stat(page, 'report-genus'), 1);
   assert.equal(await page.textContent('[data-stat="report-watertight"]'), 'yes');
 
+  // A scene with the input mesh in it: the torus's distance, a ball blended on its side.
+  await chooseJob(page, 'implicit');
+  await page.selectOption('#preset', { label: 'The input mesh blended with a ball' });
+  assert.match(await page.inputValue('[name="/params/scene"]'), /"op": ?"mesh"/);
+  assert.equal(await runJob(page), 'succeeded');
+  assert.equal(await stat(page, 'report-genus'), 1);
+  assert.equal(await page.textContent('[data-stat="report-watertight"]'), 'yes');
+
   // A curve without a tube is a polyline.
   await chooseJob(page, 'curve');
   await page.selectOption('#preset', { label: 'Cubic Bézier by subdivision' });

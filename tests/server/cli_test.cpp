@@ -249,6 +249,40 @@ TEST(Cli, ImplicitScenesIntoWatertightGlb) {
   EXPECT_FALSE(std::filesystem::exists(output_path("i.glb")));
 }
 
+TEST(Cli, SceneMeshNodesReadMeshFilesBesideTheScene) {
+  // A scene file names a mesh by a path relative to its own folder: eight.off (genus 2),
+  // scaled by 2, comes out closed with its genus and 8 times the volume.
+  const std::string dir = output_path("scene_mesh");
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy_file(data_path("eight.off"), dir + "/eight.off", std::filesystem::copy_options::overwrite_existing);
+  const CliRun in = run("info " + data_path("eight.off") + " --json");
+  ASSERT_EQ(in.status, 0) << in.err;
+  const double volume = json::parse(in.out)["result"]["report"]["volume"];
+  {
+    std::ofstream(dir + "/scene.json") << R"({"op": "transform", "scale": 2, "child": {"op": "mesh", "mesh": "eight.off"}})";
+  }
+  CliRun r = run("implicit " + dir + "/scene.json " + output_path("scene_mesh.glb") + " --resolution 64 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json rep = json::parse(r.out)["result"]["report"];
+  EXPECT_EQ(rep["watertight"], true);
+  EXPECT_EQ(rep["genus"], 2);
+  EXPECT_EQ(rep["distance_bound"], true);
+  const CliRun out = run("info " + output_path("scene_mesh.glb") + " --json");
+  ASSERT_EQ(out.status, 0) << out.err;
+  EXPECT_NEAR(json::parse(out.out)["result"]["report"]["volume"].get<double>(), 8 * volume, 0.03 * 8 * volume);
+  // A level set morphs from a ball toward the mesh and takes its genus.
+  const std::string morph = write_temp("morph_to_mesh.json", R"({"type": "levelset", "params": {"source": {"op": "sphere", "radius": 0.5},
+      "bounds": {"min": [-1.3, -1.3, -1.3], "max": [1.3, 1.3, 1.3]}, "resolution": 48,
+      "operations": [{"op": "morph", "time": 3, "target": {"op": "mesh", "mesh": ")" + data_path("eight.off") + R"("}}]}})");
+  r = run("run " + morph + " -o " + output_path("morph_to_mesh.glb") + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(json::parse(r.out)["result"]["report"]["genus"], 2);
+  EXPECT_NEAR(json::parse(r.out)["result"]["report"]["volume"].get<double>(), volume, 0.05 * volume);
+  expect_bad(run("implicit " + write_temp("no_mesh.json", R"({"op": "mesh", "mesh": "nowhere.obj"})") + " " + output_path("i.glb")),
+             "/params/scene/mesh: no mesh file 'nowhere.obj'");
+  EXPECT_FALSE(std::filesystem::exists(output_path("i.glb")));
+}
+
 // The JSON chunk of a GLB file.
 json glb_json(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -5,7 +5,9 @@
 #include <fstream>
 #include <set>
 
+#include "core/mesh/errors.h"
 #include "server/jobs/registry.h"
+#include "server/jobs/scene_json.h"
 
 namespace facet::jobs {
 namespace {
@@ -55,6 +57,45 @@ TEST(Schemas, ParseJobAppliesDefaults) {
   EXPECT_EQ(s.params["color_by"], "none");
   EXPECT_THROW(parse_job({{"type", "analyze"}, {"input", {{"mesh", 5}}}}), ParamErrors);
   EXPECT_THROW(parse_job({{"type", "analyze"}, {"input", {{"mesh", "m"}}}, {"extra", 1}}), ParamErrors);
+}
+
+// One known mesh, "m1", a unit cube's box; the mesh itself is never read by a check.
+struct OneMesh final : SceneMeshes {
+  mutable int reads = 0;
+  Found find(const std::string& ref) const override {
+    if (ref != "m1") throw InvalidInput("no mesh with id '" + ref + "'");
+    return {BoundingBox{Vec3d::Zero(), Vec3d::Ones()}, [this] {
+              ++reads;
+              return std::make_shared<const Mesh>();
+            }};
+  }
+};
+
+std::string first_error(const json& doc, const SceneMeshes* meshes) {
+  try {
+    parse_job(doc, meshes);
+  } catch (const ParamErrors& e) {
+    return e.errors.at(0).pointer + ": " + e.errors.at(0).message;
+  }
+  return "";
+}
+
+TEST(Schemas, SceneMeshNodesAreFoundWhenTheJobIsChecked) {
+  const OneMesh meshes;
+  auto job = [](const json& node) {
+    return json{{"type", "implicit"}, {"params", {{"scene", {{"op", "union"}, {"children", {{{"op", "sphere"}, {"radius", 1}}, node}}}}}}};
+  };
+  EXPECT_EQ(first_error(job({{"op", "mesh"}, {"mesh", "m1"}}), &meshes), "");
+  EXPECT_EQ(meshes.reads, 0);
+  EXPECT_EQ(first_error(job({{"op", "mesh"}, {"mesh", "m2"}}), &meshes), "/params/scene/children/1/mesh: no mesh with id 'm2'");
+  EXPECT_EQ(first_error(job({{"op", "mesh"}}), &meshes).rfind("/params/scene/children/1/mesh: is required", 0), 0u);
+  EXPECT_EQ(first_error(job({{"op", "mesh"}, {"mesh", "m1"}, {"scale", 2}}), &meshes).rfind("/params/scene/children/1/scale: unknown field", 0), 0u);
+  EXPECT_EQ(first_error(job({{"op", "mesh"}, {"mesh", "m1"}}), nullptr).rfind("/params/scene/children/1/mesh: ", 0), 0u);
+  // The scenes of the level-set and fluid jobs take them too.
+  EXPECT_EQ(first_error({{"type", "levelset"}, {"params", {{"source", {{"op", "mesh"}, {"mesh", "m1"}}}, {"resolution", 32}}}}, &meshes), "");
+  EXPECT_EQ(first_error({{"type", "fluid"}, {"params", {{"fluid", {{"op", "box"}, {"min", {0, 0, 0}}, {"max", {1, 0.5, 1}}}},
+                                                       {"solids", {{"op", "mesh"}, {"mesh", "m3"}}}}}}, &meshes),
+            "/params/solids/mesh: no mesh with id 'm3'");
 }
 
 }  // namespace

@@ -213,7 +213,11 @@ export class App {
     $('#job-type').addEventListener('change', () => this.buildForm());
     $('#preset').addEventListener('change', () => {
       const p = (PRESETS[this.jobType?.name] || [])[Number($('#preset').value)];
-      if (p) this.form.setValues(p.params);
+      if (!p) return;
+      this.formError('');
+      if (typeof p.params !== 'function') this.form.setValues(p.params);
+      else if (this.input?.stats?.bbox) this.form.setValues(p.params(this.input));
+      else this.formError('Upload or pick a mesh first: this preset uses it.');
     });
     $('#job').addEventListener('submit', (e) => { e.preventDefault(); this.run(); });
   }

@@ -1,5 +1,6 @@
 // Ready-made params for the job types that build their own geometry. A preset is offered only
-// when its job type exists on the server; its params fill the generated form.
+// when its job type exists on the server; its params fill the generated form. A preset whose
+// params are a function builds them from the selected input mesh's record (id, stats).
 
 export const PRESETS = {
   implicit: [
@@ -45,6 +46,23 @@ export const PRESETS = {
         scene: { op: 'blend', mode: 'union', p: 8, children: [
           { op: 'torus', center: [0, 0, 0], major: 1, minor: 0.3, axis: [0, 1, 0] },
           { op: 'cone', center: [0, -0.6, 0], axis: [0, 1, 0], radius: 0.6, height: 1.6 }] },
+      },
+    },
+    {
+      // A scene `mesh` node: the selected input mesh's signed distance, with a ball blended on
+      // at the side of its box.
+      name: 'The input mesh blended with a ball',
+      params: (mesh) => {
+        const { min, max } = mesh.stats.bbox;
+        const size = max.map((x, i) => x - min[i]);
+        const diag = Math.hypot(...size);
+        const radius = 0.3 * Math.min(...size.filter((x) => x > 0));
+        return {
+          resolution: 96,
+          scene: { op: 'blend', mode: 'union', p: 60 / diag, children: [
+            { op: 'mesh', mesh: mesh.id },
+            { op: 'sphere', center: [max[0], (min[1] + max[1]) / 2, (min[2] + max[2]) / 2], radius }] },
+        };
       },
     },
   ],

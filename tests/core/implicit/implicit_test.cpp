@@ -7,10 +7,14 @@
 #include <set>
 
 #include "core/analysis/analyze.h"
+#include "core/analysis/distance.h"
+#include "core/io/mesh_io.h"
 #include "core/implicit/marching_cubes.h"
 #include "core/implicit/scene.h"
 #include "core/mesh/errors.h"
 #include "core/mesh/halfedge_mesh.h"
+#include "core/mesh/mesh_ops.h"
+#include "tests/test_meshes.h"
 
 namespace facet::implicit {
 namespace {
@@ -330,6 +334,58 @@ TEST(MarchingCubes, GridAndCancellation) {
   Progress p;
   p.cancel();
   EXPECT_THROW(marching_cubes(*sphere(Vec3d::Zero(), 1), make_grid(BoundingBox{Vec3d::Constant(-2), Vec3d::Constant(2)}, 16), 0, 1e-4, p), Cancelled);
+}
+
+// A mesh node over a mesh held in memory.
+NodePtr mesh_node(const Mesh& mesh) {
+  auto shared = std::make_shared<const Mesh>(mesh);
+  return mesh_distance([shared] { return shared; }, bounding_box(mesh));
+}
+
+TEST(Implicit, MeshNodeIsTheSignedExactDistance) {
+  // An icosphere: inside is |p| < 1 (up to the facets), and |f| is the distance to the
+  // triangles as the uniform-grid search of SurfaceDistance finds it.
+  const Mesh ball = testing::icosphere(3, 1.0);
+  const NodePtr f = mesh_node(ball);
+  EXPECT_TRUE(f->is_distance_bound());
+  const SurfaceDistance brute(ball);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-2.5, 2.5);
+  int inside = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const Vec3d p(u(rng), u(rng), u(rng));
+    const double v = f->value(p);
+    ASSERT_NEAR(std::abs(v), brute.distance(p), 1e-12);
+    if (std::abs(p.norm() - 1) > 0.02) {
+      ASSERT_EQ(v < 0, p.norm() < 1) << p.transpose();
+      inside += v < 0;
+    }
+  }
+  EXPECT_GT(inside, 50);
+}
+
+TEST(Implicit, MeshNodeMeshesLikeItsMeshAndTakesPartInCsg) {
+  // eight.off (closed, genus 2) marched from its own signed distance keeps its genus and
+  // volume; a union with a separate sphere adds a shell and the sphere's volume.
+  const Mesh eight = io::read_mesh_file(testing::data_path("eight.off"));
+  const AnalysisReport in = report_of(eight);
+  const NodePtr f = mesh_node(eight);
+  const BoundingBox box = bounding_box(eight);
+  const double pad = 0.1 * box.diagonal().maxCoeff();
+  ExtractStats st;
+  const AnalysisReport out = report_of(extract(*f, padded(*f, pad), 64, &st));
+  EXPECT_TRUE(out.closed);
+  EXPECT_EQ(out.genus.value_or(-1), 2);
+  EXPECT_NEAR(out.volume, in.volume, 0.02 * in.volume);
+  EXPECT_GT(st.blocks_skipped, 0u);  // a distance bound: empty space is skipped
+
+  const double r = 0.2 * box.diagonal().maxCoeff();
+  const Vec3d c = box.max + Vec3d::Constant(2 * r);
+  const NodePtr both = csg_union({f, sphere(c, r)});
+  const AnalysisReport u = report_of(extract(*both, padded(*both, pad), 96));
+  EXPECT_EQ(u.shells, 2u);
+  EXPECT_TRUE(u.closed);
+  EXPECT_NEAR(u.volume, in.volume + 4.0 / 3 * kPi * r * r * r, 0.03 * u.volume);
 }
 
 }  // namespace
