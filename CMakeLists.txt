@@ -55,6 +55,7 @@ add_library(facet_core STATIC
   core/implicit/marching_cubes.cpp
   core/levelset/level_set.cpp
   core/fluid/fluid.cpp
+  core/fluid/multigrid.cpp
 )
 find_package(OpenMP REQUIRED)
 target_link_libraries(facet_core PUBLIC Eigen3::Eigen PRIVATE OpenMP::OpenMP_CXX)

@@ -1,10 +1,12 @@
 // The fluid solver's cost: per-step time split into advection (velocity self-advection and
 // extrapolation), pressure projection and surface tracking, solver iterations per step and
 // cells·steps per second, for the dam break in a unit cube (water [0,0.4]×[0,0.6]×[0,1]) at
-// 32³, 64³ and 128³; and the goal's run, 100 frames at 30 fps at 64³. No peer library: no
-// grid water solver is packaged in Debian (Mantaflow, Houdini and the like are not).
+// 32³, 64³ and 128³; and the goal's run, 100 frames at 30 fps at 64³; the projection's growth
+// with the grid for both preconditioners; and the volume drift with and without the
+// correction. No peer library: no grid water solver is packaged in Debian (Mantaflow,
+// Houdini and the like are not).
 //
-// Prints a markdown table (scripts/bench puts it in bench/RESULTS.md).
+// Prints markdown tables (scripts/bench puts them in bench/RESULTS.md).
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -22,10 +24,12 @@ struct Row {
   double wall = 0, largest_change = 0;
 };
 
-Row run(int resolution, int frames) {
+Row run(int resolution, int frames, fluid::Preconditioner pre = fluid::Preconditioner::Multigrid, bool correct = true, bool mesh = true) {
   fluid::Settings s;
   s.domain = {Vec3d::Zero(), Vec3d::Ones()};
   s.resolution = resolution;
+  s.preconditioner = pre;
+  s.volume_correction = correct;
   Progress p;
   const auto water = implicit::box({0, 0, 0}, {0.4, 0.6, 1});
   const auto t0 = std::chrono::steady_clock::now();
@@ -36,7 +40,7 @@ Row run(int resolution, int frames) {
   r.cells = (long long)resolution * resolution * resolution;
   for (int f = 1; f < frames; ++f) {
     const fluid::FrameReport fr = sim.advance_frame(p);
-    sim.surface(p);  // each frame is meshed, as the job does
+    if (mesh) sim.surface(p);  // each frame is meshed, as the job does
     r.total.substeps += fr.substeps;
     r.total.iterations += fr.iterations;
     r.total.advect_seconds += fr.advect_seconds;
@@ -61,6 +65,26 @@ int main(int argc, char** argv) {
     std::printf("| %d³ | %d | %d | %.1f | %.1f | %.1f | %.1f | %.3g | %.1f | %.2f%% |\n", res, frames, r.total.substeps,
                 1e3 * r.total.advect_seconds / steps, 1e3 * r.total.project_seconds / steps, 1e3 * r.total.surface_seconds / steps,
                 r.total.iterations / steps, double(r.cells) * steps / busy, r.wall, 100 * r.largest_change);
+    std::fflush(stdout);
+  }
+  // The projection's growth with the grid, over the same simulated time (the first frames).
+  std::printf("\n| grid | preconditioner | steps | CG iterations/step | projection ms/step | projection µs per cell·step |\n");
+  std::printf("|---|---|---|---|---|---|\n");
+  for (const int res : {32, 64, 128})
+    for (const auto pre : {fluid::Preconditioner::Multigrid, fluid::Preconditioner::Mic0}) {
+      const Row r = run(res, 4, pre, true, false);
+      const double steps = std::max(1, r.total.substeps);
+      std::printf("| %d³ | %s | %d | %.1f | %.1f | %.3f |\n", res, pre == fluid::Preconditioner::Multigrid ? "multigrid" : "MIC(0)",
+                  r.total.substeps, r.total.iterations / steps, 1e3 * r.total.project_seconds / steps,
+                  1e6 * r.total.project_seconds / steps / double(r.cells));
+      std::fflush(stdout);
+    }
+  // Volume drift with and without the correction.
+  std::printf("\n| grid | frames | largest volume change, corrected | uncorrected |\n|---|---|---|---|\n");
+  for (const int res : {32, 64}) {
+    const Row with = run(res, 100, fluid::Preconditioner::Multigrid, true, false);
+    const Row without = run(res, 100, fluid::Preconditioner::Multigrid, false, false);
+    std::printf("| %d³ | 100 | %.2f%% | %.2f%% |\n", res, 100 * with.largest_change, 100 * without.largest_change);
     std::fflush(stdout);
   }
 }

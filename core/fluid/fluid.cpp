@@ -174,15 +174,28 @@ bool Simulation::finite() const {
   return true;
 }
 
-double Simulation::max_face_component() const {
+double Simulation::max_speed_bound() const {
   double most = 0;
-  for (const auto& u : u_)
-    for (double x : u) most = std::max(most, std::abs(x));
-  return most;
+  const long nk = n_[2];
+#pragma omp parallel for reduction(max : most) schedule(static)
+  for (long k = 0; k < nk; ++k)
+    for (int j = 0; j < n_[1]; ++j)
+      for (int i = 0; i < n_[0]; ++i) {
+        if (type_[cell(i, j, int(k))] != kFluid) continue;
+        double s = 0;
+        for (int a = 0; a < 3; ++a) {
+          int hi[3] = {i, j, int(k)};
+          hi[a] += 1;
+          const double c = std::max(std::abs(face(a, i, j, int(k))), std::abs(face(a, hi[0], hi[1], hi[2])));
+          s += c * c;
+        }
+        most = std::max(most, s);
+      }
+  return std::sqrt(most);
 }
 
 double Simulation::stable_dt() const {
-  const double speed = std::sqrt(3.0) * max_face_component() + std::sqrt(5 * h_ * settings_.gravity.norm());
+  const double speed = max_speed_bound() + std::sqrt(5 * h_ * settings_.gravity.norm());
   return speed > 0 ? settings_.cfl * h_ / speed : 1e30;
 }
 
@@ -208,15 +221,28 @@ void Simulation::enforce_walls() {
   }
 }
 
+bool Simulation::fluid_face(int a, int i, int j, int k) const {
+  int lo[3] = {i, j, k};
+  lo[a] -= 1;
+  const bool hi_fluid = (a == 0 ? i : a == 1 ? j : k) < n_[a] && type_[cell(i, j, k)] == kFluid;
+  return hi_fluid || (lo[a] >= 0 && type_[cell(lo[0], lo[1], lo[2])] == kFluid);
+}
+
 void Simulation::advect_velocity(double dt) {
+  // Only the faces of fluid cells: the projection reads and writes those alone, and the
+  // extrapolation after it gives every other face its value again.
   for (int a = 0; a < 3; ++a) {
     const auto d = fdims_[a];
     spare_[a].resize(u_[a].size());
     const long nk = d[2];
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 1)
     for (long k = 0; k < nk; ++k)
       for (int j = 0; j < d[1]; ++j)
         for (int i = 0; i < d[0]; ++i) {
+          if (!fluid_face(a, i, j, int(k))) {
+            spare_[a][face_index(a, i, j, int(k))] = u_[a][face_index(a, i, j, int(k))];
+            continue;
+          }
           Vec3d x = origin_ + h_ * Vec3d(i + 0.5, j + 0.5, double(k) + 0.5);
           x[a] -= 0.5 * h_;
           const Vec3d mid = x - 0.5 * dt * velocity(x);
@@ -226,7 +252,7 @@ void Simulation::advect_velocity(double dt) {
   std::swap(u_, spare_);
 }
 
-void Simulation::project(const Progress& progress) {
+void Simulation::project(double dt, const Progress& progress) {
   // Fluid cells in lexicographic order (the order MIC(0) factors in), with their fluid
   // neighbours (−x, +x, −y, +y, −z, +z; −1 where not fluid) and diagonals.
   std::vector<std::int32_t> index(type_.size(), -1);
@@ -272,10 +298,22 @@ void Simulation::project(const Progress& progress) {
     diag[std::size_t(q)] = dsum;
     b[std::size_t(q)] = target_ - divergence(i, j, k) * h_;
   }
+  // The preconditioner: a multigrid V-cycle over the whole grid, or MIC(0) over the fluid
+  // cells in their lexicographic order.
+  const bool multigrid = settings_.preconditioner == Preconditioner::Multigrid;
+  if (multigrid) {
+    grid_b_.assign(type_.size(), 0.0);
+    for (long q = 0; q < m; ++q) {
+      const auto [i, j, k] = cells[std::size_t(q)];
+      grid_b_[cell(i, j, k)] = diag[std::size_t(q)];
+    }
+    mg_.reset(n_, type_, grid_b_);  // kAir, kFluid, kSolid are its Dirichlet, unknown, Neumann
+    std::fill(grid_b_.begin(), grid_b_.end(), 0.0);
+  }
   // MIC(0) (Bridson's tuning: τ = 0.97, σ = 0.25). The couplings are −1 between fluid cells.
-  std::vector<double> precon(cells.size());
+  std::vector<double> precon(multigrid ? 0 : cells.size());
   constexpr double tau = 0.97, sigma = 0.25;
-  for (long q = 0; q < m; ++q) {
+  for (long q = 0; q < m && !multigrid; ++q) {
     const auto& nb = nbr[std::size_t(q)];
     double e = diag[std::size_t(q)];
     for (int a = 0; a < 3; ++a) {
@@ -292,6 +330,20 @@ void Simulation::project(const Progress& progress) {
     precon[std::size_t(q)] = e > 0 ? 1 / std::sqrt(e) : 0;
   }
   auto apply_precon = [&](const std::vector<double>& r, std::vector<double>& z) {
+    if (multigrid) {
+#pragma omp parallel for schedule(static)
+      for (long q = 0; q < m; ++q) {
+        const auto [i, j, k] = cells[std::size_t(q)];
+        grid_b_[cell(i, j, k)] = r[std::size_t(q)];
+      }
+      mg_.apply(grid_b_, grid_x_);
+#pragma omp parallel for schedule(static)
+      for (long q = 0; q < m; ++q) {
+        const auto [i, j, k] = cells[std::size_t(q)];
+        z[std::size_t(q)] = grid_x_[cell(i, j, k)];
+      }
+      return;
+    }
     for (long q = 0; q < m; ++q) {
       double t = r[std::size_t(q)];
       for (int a = 0; a < 3; ++a)
@@ -325,12 +377,24 @@ void Simulation::project(const Progress& progress) {
     for (double v : x) s = std::max(s, std::abs(v));
     return s;
   };
-  // Preconditioned conjugate gradients from p = 0.
+  // Preconditioned conjugate gradients, from the last step's pressure (scaled to this step's
+  // Δt; cells that just filled start at 0): the field changes little from step to step.
   std::vector<double> p(cells.size(), 0.0), r = b, z(cells.size()), s(cells.size()), As(cells.size());
-  projection_.rhs = max_abs(r);
+  projection_.rhs = max_abs(b);
   const double goal = settings_.tolerance * projection_.rhs;
-  double residual = projection_.rhs;
-  if (residual > 0) {
+  if (pressure_dt_ > 0) {
+    const double scale = dt / pressure_dt_;
+#pragma omp parallel for schedule(static)
+    for (long q = 0; q < m; ++q) {
+      const auto [i, j, k] = cells[std::size_t(q)];
+      p[std::size_t(q)] = scale * pressure_[cell(i, j, k)];
+    }
+    apply_a(p, As);
+#pragma omp parallel for schedule(static)
+    for (long q = 0; q < m; ++q) r[std::size_t(q)] = b[std::size_t(q)] - As[std::size_t(q)];
+  }
+  double residual = max_abs(r);
+  if (residual > goal) {
     apply_precon(r, z);
     s = z;
     double rho = dot(z, r);
@@ -356,6 +420,12 @@ void Simulation::project(const Progress& progress) {
   }
   projection_.residual = residual;
   projection_.converged = residual <= goal;
+  pressure_.assign(type_.size(), 0.0);
+  for (long q = 0; q < m; ++q) {
+    const auto [i, j, k] = cells[std::size_t(q)];
+    pressure_[cell(i, j, k)] = p[std::size_t(q)];
+  }
+  pressure_dt_ = dt;
   // The update u −= ∇p over the faces of fluid cells (p scaled by Δt / (ρ h): no constants).
   for (int a = 0; a < 3; ++a) {
     const auto d = fdims_[a];
@@ -384,53 +454,54 @@ void Simulation::project(const Progress& progress) {
 
 void Simulation::extrapolate(int layers) {
   // Known: faces of fluid cells. Each layer gives the unknown faces next to known ones the
-  // average of those; faces beyond the last layer are set to rest.
+  // average of those; faces beyond the last layer are set to rest. A layer reads only faces
+  // known before it and writes only faces that were not, so its faces run in parallel.
   for (int a = 0; a < 3; ++a) {
     const auto d = fdims_[a];
     std::vector<double>& u = u_[a];
-    std::vector<std::uint8_t> known(u.size(), 0);
-    for (int k = 0; k < d[2]; ++k)
+    std::vector<std::uint8_t> known(u.size(), 0), fresh(u.size(), 0);
+    const long nk = d[2];
+#pragma omp parallel for schedule(static)
+    for (long k = 0; k < nk; ++k)
       for (int j = 0; j < d[1]; ++j)
-        for (int i = 0; i < d[0]; ++i) {
-          int lo[3] = {i, j, k};
-          lo[a] -= 1;
-          const bool hi_fluid = (a == 0 ? i : a == 1 ? j : k) < n_[a] && type_[cell(i, j, k)] == kFluid;
-          const bool lo_fluid = lo[a] >= 0 && type_[cell(lo[0], lo[1], lo[2])] == kFluid;
-          known[face_index(a, i, j, k)] = hi_fluid || lo_fluid || wall_[a][face_index(a, i, j, k)];
-        }
-    std::vector<std::size_t> front;
+        for (int i = 0; i < d[0]; ++i)
+          known[face_index(a, i, j, int(k))] = fluid_face(a, i, j, int(k)) || wall_[a][face_index(a, i, j, int(k))];
     for (int layer = 0; layer < layers; ++layer) {
-      front.clear();
-      std::vector<double> value;
-      for (int k = 0; k < d[2]; ++k)
+      long added = 0;
+#pragma omp parallel for reduction(+ : added) schedule(static)
+      for (long k = 0; k < nk; ++k)
         for (int j = 0; j < d[1]; ++j)
           for (int i = 0; i < d[0]; ++i) {
-            const std::size_t f = face_index(a, i, j, k);
+            const std::size_t f = face_index(a, i, j, int(k));
             if (known[f]) continue;
             double sum = 0;
             int count = 0;
             for (const auto& dir : kDirs) {
-              const int x = i + dir[0], y = j + dir[1], z = k + dir[2];
+              const int x = i + dir[0], y = j + dir[1], z = int(k) + dir[2];
               if (x < 0 || y < 0 || z < 0 || x >= d[0] || y >= d[1] || z >= d[2]) continue;
               const std::size_t g = face_index(a, x, y, z);
-              if (known[g] == 1 && !wall_[a][g]) {
+              if (known[g] && !wall_[a][g]) {
                 sum += u[g];
                 ++count;
               }
             }
             if (count) {
-              front.push_back(f);
-              value.push_back(sum / count);
+              u[f] = sum / count;
+              fresh[f] = 1;
+              ++added;
             }
           }
-      for (std::size_t q = 0; q < front.size(); ++q) {
-        u[front[q]] = value[q];
-        known[front[q]] = 1;
-      }
-      if (front.empty()) break;
+      if (added == 0) break;
+#pragma omp parallel for schedule(static)
+      for (long f = 0; f < long(u.size()); ++f)
+        if (fresh[std::size_t(f)]) {
+          known[std::size_t(f)] = 1;
+          fresh[std::size_t(f)] = 0;
+        }
     }
-    for (std::size_t f = 0; f < u.size(); ++f)
-      if (!known[f]) u[f] = 0;
+#pragma omp parallel for schedule(static)
+    for (long f = 0; f < long(u.size()); ++f)
+      if (!known[std::size_t(f)]) u[std::size_t(f)] = 0;
   }
   enforce_walls();
 }
@@ -441,7 +512,7 @@ void Simulation::substep(double dt, Progress& progress, FrameReport* report) {
   FrameReport& r = report ? *report : unused;
   // 1. The free surface moves with the flow of the step's start.
   const auto t0 = clock::now();
-  phi_.advect_step([this](const Vec3d& p) { return velocity(p); }, std::sqrt(3.0) * max_face_component(), dt, progress);
+  phi_.advect_step([this](const Vec3d& p) { return velocity(p); }, max_speed_bound(), dt, progress);
   classify();
   r.surface_seconds += seconds_since(t0);
   // 2. Self-advection, 3. gravity, 4. walls.
@@ -457,12 +528,17 @@ void Simulation::substep(double dt, Progress& progress, FrameReport* report) {
   const auto t2 = clock::now();
   target_ = 0;
   if (settings_.volume_correction) {
+    // A proportional-integral controller (after Kim et al. 2007): the loss now, to restore
+    // within the next step, plus a share of the losses summed over the steps, which the
+    // divergence does not quite give back (part of it is smeared away at the surface).
     const auto fluid_cells = std::count(type_.begin(), type_.end(), kFluid);
-    const double tau = dt;  // restore the loss within the next step
-    if (fluid_cells) target_ = (initial_volume_ - volume()) / (tau * double(fluid_cells) * h_ * h_);
+    const double lost = initial_volume_ - volume();
+    lost_sum_ += lost;
+    const double tau = dt;
+    if (fluid_cells) target_ = (lost + kIntegralGain * lost_sum_) / (tau * double(fluid_cells) * h_ * h_);
   }
   progress.check();
-  project(progress);
+  project(dt, progress);
   r.project_seconds += seconds_since(t2);
   // 6. Velocities into the air, as deep as the next step can reach.
   const auto t3 = clock::now();

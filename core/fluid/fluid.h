@@ -10,30 +10,37 @@
 //   4. boundary conditions: faces on solid cells and the domain walls carry no flow;
 //   5. pressure projection: the Poisson equation on the fluid cells, p = 0 at the free
 //      surface placed with sub-cell accuracy (the ghost-fluid θ = φ_in / (φ_in − φ_out)),
-//      solved matrix-free by conjugate gradients with a modified incomplete Cholesky
-//      (MIC(0)) preconditioner to a relative `tolerance`; after it, the discrete divergence
-//      of each fluid cell equals the solver's residual;
+//      solved matrix-free by conjugate gradients to a relative `tolerance`, preconditioned
+//      by a multigrid V-cycle (multigrid.h; or by modified incomplete Cholesky, MIC(0)) and
+//      started from the last step's pressure; after it, the discrete divergence of each
+//      fluid cell equals the solver's residual;
 //   6. velocities are extrapolated into the air a few cells deep (breadth-first layers of
 //      averages), so the next advection finds valid values next to the surface.
 //
 // The step is Δt = cfl·h / (max|u| + √(5 h |g|)) (the second term bounds the speed gravity
-// adds within the step), in substeps that end on each frame.
+// adds within the step; max|u| over the fluid cells, each component the larger of the
+// cell's two faces), in substeps that end on each frame.
 //
 // Volume: semi-Lagrangian advection and reinitialisation lose a little volume each step.
 // With `volume_correction` the projection aims for a divergence instead of zero: the lost
 // volume ΔV = V₀ − V spread over the fluid cells as a rate ΔV / Δt, so the water grows
-// back within the next step (Kim et al.'s volume control, in its simplest form).
+// back within the next step, plus 0.3 of the losses summed over the steps (Kim et al.'s
+// volume control, proportional and integral), which takes back what the surface smears.
 
 #include <array>
 #include <cstdint>
 #include <vector>
 
+#include "core/fluid/multigrid.h"
 #include "core/implicit/scene.h"
 #include "core/levelset/level_set.h"
 #include "core/mesh/mesh.h"
 #include "core/mesh/progress.h"
 
 namespace facet::fluid {
+
+//! The pressure solve's preconditioner.
+enum class Preconditioner { Multigrid, Mic0 };
 
 struct Settings {
   BoundingBox domain;        //!< the box the water lives in; its walls are solid
@@ -44,6 +51,7 @@ struct Settings {
   bool volume_correction = true;
   double tolerance = 1e-4;   //!< pressure: stop when max |residual| ≤ tolerance · max |rhs|
   int max_iterations = 1000;
+  Preconditioner preconditioner = Preconditioner::Multigrid;
   int band = 4;              //!< the free surface's narrow band, voxels
 };
 
@@ -118,12 +126,15 @@ class Simulation {
     return (std::size_t(k) * d[1] + j) * d[0] + i;
   }
   double interpolate(int axis, const Vec3d& p) const;
-  //! The largest |face velocity component| over the whole grid (the CFL speed).
-  double max_face_component() const;
+  //! The face (component `a`, index i, j, k) belongs to a fluid cell on either side.
+  bool fluid_face(int a, int i, int j, int k) const;
+  //! The CFL speed: over the fluid cells, the largest |u| whose components are each the
+  //! larger magnitude of the cell's two faces on that axis.
+  double max_speed_bound() const;
   void classify();
   void enforce_walls();
   void advect_velocity(double dt);
-  void project(const Progress& progress);
+  void project(double dt, const Progress& progress);
   void extrapolate(int layers);
 
   Settings settings_;
@@ -139,7 +150,13 @@ class Simulation {
   double initial_volume_ = 0;
   double time_ = 0;
   double target_ = 0;                             // target divergence · h in fluid cells
+  double lost_sum_ = 0;                           // the volume correction's integral: Σ (V₀ − V) over the steps
+  static constexpr double kIntegralGain = 0.3;
   Projection projection_;
+  std::vector<double> pressure_;                  // the last solve's p per cell (0 outside the fluid)
+  double pressure_dt_ = 0;                        // and its step
+  PoissonMultigrid mg_;
+  std::vector<double> grid_b_, grid_x_;           // the preconditioner's input and output, per cell
 };
 
 }  // namespace facet::fluid

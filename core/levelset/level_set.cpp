@@ -92,16 +92,6 @@ std::size_t LevelSet::memory_bytes() const {
          sign_.capacity() + blocks_.capacity() * sizeof(blocks_[0]);
 }
 
-float LevelSet::at(int i, int j, int k) const {
-  i = std::clamp(i, 0, grid_.samples[0] - 1);
-  j = std::clamp(j, 0, grid_.samples[1] - 1);
-  k = std::clamp(k, 0, grid_.samples[2] - 1);
-  const std::size_t b = block_index(i >> 3, j >> 3, k >> 3);
-  const std::int32_t slot = table_[b];
-  if (slot < 0) return sign_[b] * background_;
-  return data_[std::size_t(slot) * kBlockVoxels + local_index(i, j, k)];
-}
-
 double LevelSet::sample(const Vec3d& p) const {
   const Vec3d q = (p - grid_.origin) / grid_.spacing;
   int c[3];
@@ -122,23 +112,40 @@ double LevelSet::sample(const Vec3d& p) const {
 
 double LevelSet::sample_cubic(const Vec3d& p) const {
   // Catmull–Rom in each axis: third order, far less smearing than trilinear over many steps.
+  // Per axis, the four taps' clamped block and in-block offsets, so each of the 64 taps is
+  // two additions and a table lookup.
   const Vec3d q = (p - grid_.origin) / grid_.spacing;
-  int c[3];
   double w[3][4];
+  std::size_t block[3][4];
+  int local[3][4];
+  const std::size_t stride[3] = {1, std::size_t(nb_[0]), std::size_t(nb_[0]) * nb_[1]};
   for (int d = 0; d < 3; ++d) {
     const double x = std::clamp(q[d], 0.0, double(grid_.samples[d] - 1));
-    c[d] = std::min(int(std::floor(x)), grid_.samples[d] - 2);
-    const double t = x - c[d], t2 = t * t, t3 = t2 * t;
+    const int c = std::min(int(std::floor(x)), grid_.samples[d] - 2);
+    const double t = x - c, t2 = t * t, t3 = t2 * t;
     w[d][0] = 0.5 * (-t3 + 2 * t2 - t);
     w[d][1] = 0.5 * (3 * t3 - 5 * t2 + 2);
     w[d][2] = 0.5 * (-3 * t3 + 4 * t2 + t);
     w[d][3] = 0.5 * (t3 - t2);
+    for (int o = 0; o < 4; ++o) {
+      const int i = std::clamp(c + o - 1, 0, grid_.samples[d] - 1);
+      block[d][o] = std::size_t(i >> 3) * stride[d];
+      local[d][o] = (i & 7) << (3 * d);
+    }
   }
   double v = 0;
   for (int z = 0; z < 4; ++z)
     for (int y = 0; y < 4; ++y) {
       const double wyz = w[1][y] * w[2][z];
-      for (int x = 0; x < 4; ++x) v += w[0][x] * wyz * at(c[0] + x - 1, c[1] + y - 1, c[2] + z - 1);
+      const std::size_t byz = block[1][y] + block[2][z];
+      const int lyz = local[1][y] + local[2][z];
+      double row = 0;
+      for (int x = 0; x < 4; ++x) {
+        const std::size_t b = byz + block[0][x];
+        const std::int32_t slot = table_[b];
+        row += w[0][x] * (slot < 0 ? double(sign_[b] * background_) : double(data_[std::size_t(slot) * kBlockVoxels + std::size_t(lyz + local[0][x])]));
+      }
+      v += wyz * row;
     }
   return v;
 }

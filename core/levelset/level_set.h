@@ -21,6 +21,7 @@
 // far from it dropped, and φ reinitialised away from the zero set so it stays a distance
 // (the samples within two voxels of it keep their values, so upkeep never moves the surface).
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -51,7 +52,15 @@ class LevelSet {
   float background() const { return background_; }
 
   //! φ at sample (i, j, k); indices outside the grid are clamped (zero-gradient walls).
-  float at(int i, int j, int k) const;
+  float at(int i, int j, int k) const {
+    i = std::clamp(i, 0, grid_.samples[0] - 1);
+    j = std::clamp(j, 0, grid_.samples[1] - 1);
+    k = std::clamp(k, 0, grid_.samples[2] - 1);
+    const std::size_t b = block_index(i >> 3, j >> 3, k >> 3);
+    const std::int32_t slot = table_[b];
+    if (slot < 0) return sign_[b] * background_;
+    return data_[std::size_t(slot) * kBlockVoxels + std::size_t((((k & 7) * kBlock + (j & 7)) * kBlock) + (i & 7))];
+  }
   //! φ at a point, trilinear between samples.
   double sample(const Vec3d& p) const;
   //! φ at a point, tricubic (Catmull–Rom) between samples.

@@ -25,7 +25,7 @@ json fluid_schema() {
   max["description"] = "The domain's max corner.";
   return params_schema(
       "fluid",
-      "Water with a free surface in a closed box: stable fluids on a staggered grid (semi-Lagrangian advection, gravity, pressure projection by MIC(0)-preconditioned conjugate gradients, p = 0 at the surface), the surface a level set moved with the flow; one mesh per frame and an animation that plays them.",
+      "Water with a free surface in a closed box: stable fluids on a staggered grid (semi-Lagrangian advection, gravity, pressure projection by multigrid-preconditioned conjugate gradients, p = 0 at the surface), the surface a level set moved with the flow; one mesh per frame and an animation that plays them.",
       {{"domain", object_param("The box the water lives in; its walls are solid.",
                                {{"min", min},
                                 {"max", max},
@@ -39,7 +39,8 @@ json fluid_schema() {
        {"volume_correction", bool_param(true, "Steer the projection's divergence to give back the volume advection loses.")},
        {"pressure", object_param("The pressure solve.",
                                  {{"tolerance", number_param(1e-4, 1e-12, 0.1, "Stop when the largest residual (the divergence left) is this fraction of the first.")},
-                                  {"max_iterations", int_param(1000, 1, 100000, "Conjugate-gradient iterations at most per step.")}})}});
+                                  {"max_iterations", int_param(1000, 1, 100000, "Conjugate-gradient iterations at most per step.")},
+                                  {"preconditioner", enum_param({"multigrid", "mic0"}, "multigrid", "A multigrid V-cycle (iterations stay about constant as the grid is refined) or modified incomplete Cholesky.")}})}});
 }
 
 struct Setup {
@@ -73,6 +74,7 @@ Setup setup(const json& p, const SceneMeshes* meshes) {
   s.settings.volume_correction = p["volume_correction"].get<bool>();
   s.settings.tolerance = p["pressure"]["tolerance"].get<double>();
   s.settings.max_iterations = p["pressure"]["max_iterations"].get<int>();
+  s.settings.preconditioner = p["pressure"]["preconditioner"] == "mic0" ? fluid::Preconditioner::Mic0 : fluid::Preconditioner::Multigrid;
   s.frames = p["frames"].get<int>();
   return s;
 }

@@ -359,6 +359,9 @@ test('a fluid preset plays its frames in turn', async () => {
   assert.equal(await runJob(page), 'succeeded');
   assert.equal(await page.isVisible('#animation'), true);
   assert.ok(Math.abs(await page.evaluate(() => window.facet.viewer.duration) - 0.5) < 1e-3, '15 frames at 30 fps');
+  // The counts are those of the frame on screen (the first), not of all frames.
+  const first = await page.evaluate(() => window.facet.shown.record.result.report.per_frame[0].triangles);
+  assert.equal(await stat(page, 'triangles'), first);
   const shown = () => page.evaluate(() => {
     const frames = [];  // the nodes' extras.facet.frame, in three's userData
     window.facet.viewer.gltf.scene.traverse((o) => { if (o.userData.facet && o.scale.x > 0) frames.push(o.userData.facet.frame); });

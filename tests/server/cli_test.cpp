@@ -362,7 +362,9 @@ TEST(Cli, FluidExamplesPlayAsOneMeshPerFrame) {
     }
     CliRun info = run("info " + out + " --json");
     ASSERT_EQ(info.status, 0) << info.err;
-    EXPECT_EQ(json::parse(info.out)["result"]["report"]["faces"], rep["per_frame"].back()["triangles"]);
+    // (stats count every face of the file; the analysis leaves out faces that Draco's
+    // quantization made degenerate)
+    EXPECT_EQ(json::parse(info.out)["result"]["stats"]["faces"], rep["per_frame"].back()["triangles"]);
   }
   expect_bad(run("fluid " + write_temp("bad_fluid.json", R"({"domain": {"max": [1, 0.05, 1], "resolution": 16}, "fluid": {"op": "sphere", "radius": 0.3}})") +
                  " " + output_path("f.glb")),

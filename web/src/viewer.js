@@ -237,17 +237,21 @@ export class Viewer {
     };
   }
 
-  /** Counts of what is shown as the result: vertices, triangles, line segments, uncompressed bytes. */
+  /** Counts of what is shown as the result: vertices, triangles and line segments of what is
+   *  on screen (an animation: the frame shown now), uncompressed bytes of all of it. */
   stats() {
     const s = { vertices: 0, triangles: 0, segments: 0, rawBytes: 0 };
+    // (a node's own scale, not its world scale: three decomposes a singular matrix as scale 1)
+    const hidden = (o) => { for (let p = o; p; p = p.parent) if (!p.visible || p.scale.x === 0) return true; return false; };
     this.result.traverse((o) => {
       if (!o.geometry || o.userData.facetWire || isOverlay(o)) return;
       const g = o.geometry;
       const pos = g.attributes.position;
       if (!pos) return;
-      s.vertices += pos.count;
       for (const a of Object.values(g.attributes)) s.rawBytes += a.array.byteLength;
       if (g.index) s.rawBytes += g.index.array.byteLength;
+      if (hidden(o)) return;  // an animation frame not shown now
+      s.vertices += pos.count;
       const n = g.index ? g.index.count : pos.count;
       if (o.isMesh) s.triangles += n / 3;
       else if (o.isLineSegments) s.segments += n / 2;
