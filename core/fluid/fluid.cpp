@@ -132,6 +132,29 @@ double Simulation::interpolate(int axis, const Vec3d& p) const {
 
 Vec3d Simulation::velocity(const Vec3d& p) const { return {interpolate(0, p), interpolate(1, p), interpolate(2, p)}; }
 
+Vec3d Simulation::face_velocity(int a, int i, int j, int k) const {
+  // Its own component, and each other one as the mean of the four faces around (exactly what
+  // trilinear interpolation gives there, with the same clamping at the walls).
+  Vec3d v;
+  const int c[3] = {i, j, k};
+  for (int b = 0; b < 3; ++b) {
+    if (b == a) {
+      v[b] = u_[a][face_index(a, i, j, k)];
+      continue;
+    }
+    double s = 0;
+    for (int da = -1; da <= 0; ++da)
+      for (int db = 0; db <= 1; ++db) {
+        int q[3] = {c[0], c[1], c[2]};
+        q[a] = std::clamp(q[a] + da, 0, n_[a] - 1);
+        q[b] += db;
+        s += u_[b][face_index(b, q[0], q[1], q[2])];
+      }
+    v[b] = 0.25 * s;
+  }
+  return v;
+}
+
 double Simulation::divergence(int i, int j, int k) const {
   return (u_[0][face_index(0, i + 1, j, k)] - u_[0][face_index(0, i, j, k)] + u_[1][face_index(1, i, j + 1, k)] -
           u_[1][face_index(1, i, j, k)] + u_[2][face_index(2, i, j, k + 1)] - u_[2][face_index(2, i, j, k)]) /
@@ -216,8 +239,9 @@ void Simulation::enforce_walls() {
   for (int a = 0; a < 3; ++a) {
     std::vector<double>& u = u_[a];
     const std::vector<std::uint8_t>& w = wall_[a];
-    for (std::size_t f = 0; f < u.size(); ++f)
-      if (w[f]) u[f] = 0;
+#pragma omp parallel for schedule(static)
+    for (long f = 0; f < long(u.size()); ++f)
+      if (w[std::size_t(f)]) u[std::size_t(f)] = 0;
   }
 }
 
@@ -245,7 +269,7 @@ void Simulation::advect_velocity(double dt) {
           }
           Vec3d x = origin_ + h_ * Vec3d(i + 0.5, j + 0.5, double(k) + 0.5);
           x[a] -= 0.5 * h_;
-          const Vec3d mid = x - 0.5 * dt * velocity(x);
+          const Vec3d mid = x - 0.5 * dt * face_velocity(a, i, j, int(k));
           spare_[a][face_index(a, i, j, int(k))] = interpolate(a, x - dt * velocity(mid));
         }
   }
@@ -255,15 +279,29 @@ void Simulation::advect_velocity(double dt) {
 void Simulation::project(double dt, const Progress& progress) {
   // Fluid cells in lexicographic order (the order MIC(0) factors in), with their fluid
   // neighbours (−x, +x, −y, +y, −z, +z; −1 where not fluid) and diagonals.
+  // (Counted per slab of k, then numbered in parallel from each slab's offset.)
   std::vector<std::int32_t> index(type_.size(), -1);
-  std::vector<std::array<int, 3>> cells;
-  for (int k = 0; k < n_[2]; ++k)
+  std::vector<std::int32_t> slab(std::size_t(n_[2]) + 1, 0);
+  const long nz = n_[2];
+#pragma omp parallel for schedule(static)
+  for (long k = 0; k < nz; ++k) {
+    std::int32_t c = 0;
+    for (int j = 0; j < n_[1]; ++j)
+      for (int i = 0; i < n_[0]; ++i) c += type_[cell(i, j, int(k))] == kFluid;
+    slab[std::size_t(k) + 1] = c;
+  }
+  for (long k = 0; k < nz; ++k) slab[std::size_t(k) + 1] += slab[std::size_t(k)];
+  std::vector<std::array<int, 3>> cells(std::size_t(slab.back()));
+#pragma omp parallel for schedule(static)
+  for (long k = 0; k < nz; ++k) {
+    std::int32_t q = slab[std::size_t(k)];
     for (int j = 0; j < n_[1]; ++j)
       for (int i = 0; i < n_[0]; ++i)
-        if (type_[cell(i, j, k)] == kFluid) {
-          index[cell(i, j, k)] = std::int32_t(cells.size());
-          cells.push_back({i, j, k});
+        if (type_[cell(i, j, int(k))] == kFluid) {
+          index[cell(i, j, int(k))] = q;
+          cells[std::size_t(q++)] = {i, j, int(k)};
         }
+  }
   const long m = long(cells.size());
   projection_ = {};
   if (m == 0) return;
@@ -374,7 +412,8 @@ void Simulation::project(double dt, const Progress& progress) {
   };
   auto max_abs = [&](const std::vector<double>& x) {
     double s = 0;
-    for (double v : x) s = std::max(s, std::abs(v));
+#pragma omp parallel for reduction(max : s) schedule(static)
+    for (long q = 0; q < m; ++q) s = std::max(s, std::abs(x[std::size_t(q)]));
     return s;
   };
   // Preconditioned conjugate gradients, from the last step's pressure (scaled to this step's
@@ -420,7 +459,9 @@ void Simulation::project(double dt, const Progress& progress) {
   }
   projection_.residual = residual;
   projection_.converged = residual <= goal;
-  pressure_.assign(type_.size(), 0.0);
+  pressure_.resize(type_.size());
+  std::fill(pressure_.begin(), pressure_.end(), 0.0);
+#pragma omp parallel for schedule(static)
   for (long q = 0; q < m; ++q) {
     const auto [i, j, k] = cells[std::size_t(q)];
     pressure_[cell(i, j, k)] = p[std::size_t(q)];
@@ -512,7 +553,7 @@ void Simulation::substep(double dt, Progress& progress, FrameReport* report) {
   FrameReport& r = report ? *report : unused;
   // 1. The free surface moves with the flow of the step's start.
   const auto t0 = clock::now();
-  phi_.advect_step([this](const Vec3d& p) { return velocity(p); }, max_speed_bound(), dt, progress);
+  phi_.advect_step([this](const Vec3d& p) { return velocity(p); }, max_speed_bound(), dt, progress, settings_.cubic_surface);
   classify();
   r.surface_seconds += seconds_since(t0);
   // 2. Self-advection, 3. gravity, 4. walls.
@@ -520,9 +561,12 @@ void Simulation::substep(double dt, Progress& progress, FrameReport* report) {
   const auto t1 = clock::now();
   advect_velocity(dt);
   const Vec3d g = settings_.gravity * dt;
-  for (int a = 0; a < 3; ++a)
-    for (double& x : u_[a]) x += g[a];
-  enforce_walls();
+  for (int a = 0; a < 3; ++a) {
+    std::vector<double>& u = u_[a];
+    const std::vector<std::uint8_t>& w = wall_[a];
+#pragma omp parallel for schedule(static)
+    for (long f = 0; f < long(u.size()); ++f) u[std::size_t(f)] = w[std::size_t(f)] ? 0.0 : u[std::size_t(f)] + g[a];
+  }
   r.advect_seconds += seconds_since(t1);
   // 5. Projection, toward the divergence that restores the volume lost so far.
   const auto t2 = clock::now();

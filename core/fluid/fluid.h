@@ -3,7 +3,9 @@
 // staggered MAC grid, after Bridson's "Fluid Simulation for Computer Graphics":
 //
 //   1. the free surface φ (a narrow-band level set, levelset::LevelSet, sampled at cell
-//      centres) is advected with the flow, semi-Lagrangian;
+//      centres) is advected with the flow, semi-Lagrangian (trilinear resampling by
+//      default; tricubic smears less but, measured on the dam breaks, costs 4× as much and
+//      kept volume no better);
 //   2. self-advection: each face velocity is traced back along the flow (RK2 midpoint, in
 //      grid space, trilinear interpolation of the staggered components) and resampled;
 //   3. external forces: gravity, forward Euler;
@@ -53,6 +55,7 @@ struct Settings {
   int max_iterations = 1000;
   Preconditioner preconditioner = Preconditioner::Multigrid;
   int band = 4;              //!< the free surface's narrow band, voxels
+  bool cubic_surface = false;  //!< resample the surface tricubic rather than trilinear (see above)
 };
 
 //! Cells per axis for a domain and resolution (the longest side gets `resolution`).
@@ -105,6 +108,8 @@ class Simulation {
   double face(int axis, int i, int j, int k) const { return u_[axis][face_index(axis, i, j, k)]; }
   //! The velocity at a point, trilinear per staggered component.
   Vec3d velocity(const Vec3d& p) const;
+  //! The same at the centre of face (component a; i, j, k), from the faces around it.
+  Vec3d face_velocity(int a, int i, int j, int k) const;
   //! Largest speed over the faces of fluid cells.
   double max_fluid_speed() const;
   //! Whether every velocity and φ value is finite.

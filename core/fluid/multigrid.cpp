@@ -88,30 +88,34 @@ void PoissonMultigrid::reset(const std::array<int, 3>& n, const std::vector<std:
   }
 }
 
+// Σ x over the six neighbours of cell q = (i, j, k) inside the grid. Only unknowns hold a
+// non-zero x, so the neighbours need no type test.
+inline double PoissonMultigrid::neighbour_sum(const Level& l, std::size_t q, int i, int j, int k) {
+  const std::size_t sy = std::size_t(l.n[0]), sz = sy * std::size_t(l.n[1]);
+  double s = 0;
+  if (i > 0) s += l.x[q - 1];
+  if (i + 1 < l.n[0]) s += l.x[q + 1];
+  if (j > 0) s += l.x[q - sy];
+  if (j + 1 < l.n[1]) s += l.x[q + sy];
+  if (k > 0) s += l.x[q - sz];
+  if (k + 1 < l.n[2]) s += l.x[q + sz];
+  return s;
+}
+
 void PoissonMultigrid::smooth(Level& l, int colour) {
   const int nx = l.n[0], ny = l.n[1], nz = l.n[2];
-  const std::size_t sy = std::size_t(nx), sz = std::size_t(nx) * ny;
 #pragma omp parallel for schedule(static)
   for (long k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
       for (int i = (j + int(k) + colour) & 1; i < nx; i += 2) {
         const std::size_t q = l.index(i, j, int(k));
         if (l.type[q] != kUnknown) continue;
-        // Only unknowns hold a non-zero x, so the neighbours need no type test.
-        double s = l.b[q];
-        if (i > 0) s += l.x[q - 1];
-        if (i + 1 < nx) s += l.x[q + 1];
-        if (j > 0) s += l.x[q - sy];
-        if (j + 1 < ny) s += l.x[q + sy];
-        if (k > 0) s += l.x[q - sz];
-        if (k + 1 < nz) s += l.x[q + sz];
-        l.x[q] = s / l.diag[q];
+        l.x[q] = (l.b[q] + neighbour_sum(l, q, i, j, int(k))) / l.diag[q];
       }
 }
 
 void PoissonMultigrid::residual(Level& l) {
   const int nx = l.n[0], ny = l.n[1], nz = l.n[2];
-  const std::size_t sy = std::size_t(nx), sz = std::size_t(nx) * ny;
 #pragma omp parallel for schedule(static)
   for (long k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
@@ -121,14 +125,7 @@ void PoissonMultigrid::residual(Level& l) {
           l.r[q] = 0;
           continue;
         }
-        double s = l.b[q] - l.diag[q] * l.x[q];
-        if (i > 0) s += l.x[q - 1];
-        if (i + 1 < nx) s += l.x[q + 1];
-        if (j > 0) s += l.x[q - sy];
-        if (j + 1 < ny) s += l.x[q + sy];
-        if (k > 0) s += l.x[q - sz];
-        if (k + 1 < nz) s += l.x[q + sz];
-        l.r[q] = s;
+        l.r[q] = l.b[q] - l.diag[q] * l.x[q] + neighbour_sum(l, q, i, j, int(k));
       }
 }
 

@@ -44,6 +44,7 @@ class PoissonMultigrid {
     std::size_t size() const { return std::size_t(n[0]) * n[1] * n[2]; }
     std::size_t index(int i, int j, int k) const { return (std::size_t(k) * n[1] + j) * n[0] + i; }
   };
+  static double neighbour_sum(const Level& l, std::size_t q, int i, int j, int k);
   void smooth(Level& l, int colour);
   void residual(Level& l);
   void restrict_to(const Level& fine, Level& coarse);

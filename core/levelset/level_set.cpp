@@ -561,12 +561,13 @@ LevelSet::StepReport LevelSet::advect(const std::function<Vec3d(const Vec3d&)>& 
   return {dt, steps};
 }
 
-double LevelSet::advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt) {
+double LevelSet::advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic) {
   spare_.resize(data_.size());
   for_each_active([&](int i, int j, int k, std::size_t slot) {
     const Vec3d x = grid_.point(i, j, k);
     const Vec3d mid = x - 0.5 * dt * velocity(x);
-    spare_[slot] = float(sample_cubic(x - dt * velocity(mid)));
+    const Vec3d from = x - dt * velocity(mid);
+    spare_[slot] = float(cubic ? sample_cubic(from) : sample(from));
   });
   std::swap(data_, spare_);
   const double moved = front_motion();
@@ -575,11 +576,11 @@ double LevelSet::advect_once(const std::function<Vec3d(const Vec3d&)>& velocity,
 }
 
 void LevelSet::advect_step(const std::function<Vec3d(const Vec3d&)>& velocity, double max_speed, double dt,
-                           Progress& progress) {
+                           Progress& progress, bool cubic) {
   if (dt <= 0) return;
   const int steps = std::max(1, int(std::ceil(dt * max_speed / grid_.spacing)));
   for (int s = 0; s < steps; ++s) {
-    pending_motion_ += advect_once(velocity, dt / steps);
+    pending_motion_ += advect_once(velocity, dt / steps, cubic);
     if (pending_motion_ >= motion_budget()) {
       rebuild_band(progress);
       pending_motion_ = 0;

@@ -96,7 +96,9 @@ class LevelSet {
   //! Advection for one step of a simulation that owns the clock (the fluid's free surface):
   //! `dt` is split into CFL-1 steps by `max_speed`, and the band is rebuilt only once the
   //! front has moved far enough since the last rebuild, not at the end of every call.
-  void advect_step(const std::function<Vec3d(const Vec3d&)>& velocity, double max_speed, double dt, Progress& progress);
+  //! `cubic`: resample tricubic (less smearing) rather than trilinear (a quarter the cost).
+  void advect_step(const std::function<Vec3d(const Vec3d&)>& velocity, double max_speed, double dt, Progress& progress,
+                   bool cubic = true);
   //! Moves the surface toward the zero set of `target` (speed −φ_target, clamped to the band).
   StepReport morph(const implicit::Node& target, double time, Progress& progress);
   //! Reinitialisation: `iterations` pseudo-time steps of Δt = 0.45 h.
@@ -140,7 +142,7 @@ class LevelSet {
   template <class F> double step(F&& update);
   double front_motion() const;
   //! One semi-Lagrangian step (RK2 backtrace, tricubic); returns the front's motion.
-  double advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt);
+  double advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic = true);
   double motion_budget() const { return dense() ? 1e30 : 0.5 * (band_ - 1) * grid_.spacing; }
   double reinit_update(int i, int j, int k, std::size_t slot) const;
   //! Narrow band: activates blocks near the zero set and their neighbours, drops the rest,

@@ -223,6 +223,24 @@ TEST(Fluid, MultigridIterationsStayFlatAsTheGridIsRefined) {
   EXPECT_LT(mic[0], mic[1]);  // multigrid needs fewer iterations than MIC(0) already at 32³
 }
 
+TEST(Fluid, FaceVelocityIsTheInterpolatedVelocityAtTheFace) {
+  // The advection's shortcut at face centres agrees with trilinear interpolation there,
+  // walls included.
+  Progress p;
+  Simulation sim(unit_box(12), *dam(), nullptr, p);
+  for (int step = 0; step < 5; ++step) sim.substep(sim.stable_dt(), p);
+  const auto n = sim.cells();
+  const double h = sim.spacing();
+  for (int a = 0; a < 3; ++a)
+    for (int k = 0; k < n[2] + (a == 2); ++k)
+      for (int j = 0; j < n[1] + (a == 1); ++j)
+        for (int i = 0; i < n[0] + (a == 0); ++i) {
+          Vec3d x = h * Vec3d(i + 0.5, j + 0.5, k + 0.5);
+          x[a] -= 0.5 * h;
+          ASSERT_LT((sim.face_velocity(a, i, j, k) - sim.velocity(x)).norm(), 1e-12) << a << " " << i << " " << j << " " << k;
+        }
+}
+
 TEST(Fluid, DamBreakConservesVolumeWithCorrection) {
   // The shipped example's tank (examples/fluid/dam-break.json), 48 × 24 × 12 cells.
   double drift[2] = {0, 0};
