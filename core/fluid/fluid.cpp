@@ -577,7 +577,10 @@ void Simulation::substep(double dt, Progress& progress, FrameReport* report) {
     // divergence does not quite give back (part of it is smeared away at the surface).
     const auto fluid_cells = std::count(type_.begin(), type_.end(), kFluid);
     const double lost = initial_volume_ - volume();
-    lost_sum_ += lost;
+    // (Clamped, so a loss the water cannot make good does not wind the integral up: the
+    // integral's share of a step stays within 1% of the volume.)
+    const double wind = 0.01 * initial_volume_ / kIntegralGain;
+    lost_sum_ = std::clamp(lost_sum_ + lost, -wind, wind);
     const double tau = dt;
     if (fluid_cells) target_ = (lost + kIntegralGain * lost_sum_) / (tau * double(fluid_cells) * h_ * h_);
   }
