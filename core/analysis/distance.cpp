@@ -108,20 +108,27 @@ double SurfaceDistance::distance(const Vec3d& p, Scratch& scratch, double limit)
     // at least as far as the grid box when p is outside it).
     if (best <= std::max(outside, (r - 1) * cell_)) break;
     if (std::max(outside, (r - 1) * cell_) > limit) return std::max(best, limit);
-    for (int z = c[2] - r; z <= c[2] + r; ++z)
-      for (int y = c[1] - r; y <= c[1] + r; ++y)
-        for (int x = c[0] - r; x <= c[0] + r; ++x) {
-          if (std::max({std::abs(x - c[0]), std::abs(y - c[1]), std::abs(z - c[2])}) != r) continue;  // the shell only
-          if (x < 0 || y < 0 || z < 0 || x >= dims_[0] || y >= dims_[1] || z >= dims_[2]) continue;
-          const std::size_t i = (std::size_t(z) * dims_[1] + y) * dims_[0] + x;
-          for (std::uint32_t k = cell_start_[i]; k < cell_start_[i + 1]; ++k) {
-            const std::uint32_t ti = cell_tris_[k];
-            if (stamp_[ti] == query_) continue;  // met in another cell already
-            stamp_[ti] = query_;
-            const auto& t = tris_[ti];
-            best = std::min(best, (closest_point_on_triangle(p, t[0], t[1], t[2]) - p).norm());
-          }
+    // The shell only: whole rows where y or z is on it, else just the row's two ends in x;
+    // what lies outside the grid is skipped.
+    auto visit = [&](int x, int y, int z) {
+      const std::size_t i = (std::size_t(z) * dims_[1] + y) * dims_[0] + x;
+      for (std::uint32_t k = cell_start_[i]; k < cell_start_[i + 1]; ++k) {
+        const std::uint32_t ti = cell_tris_[k];
+        if (stamp_[ti] == query_) continue;  // met in another cell already
+        stamp_[ti] = query_;
+        const auto& t = tris_[ti];
+        best = std::min(best, (closest_point_on_triangle(p, t[0], t[1], t[2]) - p).norm());
+      }
+    };
+    for (int z = std::max(0, c[2] - r); z <= std::min(dims_[2] - 1, c[2] + r); ++z)
+      for (int y = std::max(0, c[1] - r); y <= std::min(dims_[1] - 1, c[1] + r); ++y) {
+        if (std::abs(z - c[2]) == r || std::abs(y - c[1]) == r) {
+          for (int x = std::max(0, c[0] - r); x <= std::min(dims_[0] - 1, c[0] + r); ++x) visit(x, y, z);
+        } else {
+          if (c[0] - r >= 0) visit(c[0] - r, y, z);
+          if (c[0] + r < dims_[0]) visit(c[0] + r, y, z);
         }
+      }
   }
   return best;
 }
