@@ -83,10 +83,8 @@ SurfaceDistance::SurfaceDistance(const Mesh& mesh) : tris_(triangle_soup(mesh)) 
   }
 }
 
-double SurfaceDistance::distance(const Vec3d& p, Scratch& scratch, double limit) const {
+double SurfaceDistance::distance(const Vec3d& p) const {
   if (tris_.empty()) return std::numeric_limits<double>::infinity();
-  std::vector<std::uint32_t>& stamp_ = scratch.stamp;
-  std::uint32_t& query_ = scratch.query;
   if (stamp_.size() != tris_.size() || ++query_ == 0) {
     stamp_.assign(tris_.size(), 0);
     query_ = 1;
@@ -107,7 +105,6 @@ double SurfaceDistance::distance(const Vec3d& p, Scratch& scratch, double limit)
     // A triangle met only in shells r and beyond is at least (r - 1) cells away from p (and
     // at least as far as the grid box when p is outside it).
     if (best <= std::max(outside, (r - 1) * cell_)) break;
-    if (std::max(outside, (r - 1) * cell_) > limit) return std::max(best, limit);
     // The shell only: whole rows where y or z is on it, else just the row's two ends in x;
     // what lies outside the grid is skipped.
     auto visit = [&](int x, int y, int z) {

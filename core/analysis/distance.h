@@ -2,7 +2,6 @@
 // Distances between surfaces: the closest point on a triangle mesh to a query point, with a
 // uniform grid over the triangles, and a sampled symmetric Hausdorff / RMS distance.
 
-#include <limits>
 #include <vector>
 
 #include "core/mesh/mesh.h"
@@ -19,17 +18,8 @@ class SurfaceDistance {
  public:
   //! Indexes the faces of `mesh` (polygons are fan-triangulated).
   explicit SurfaceDistance(const Mesh& mesh);
-  //! What one thread's queries reuse: per triangle, the query that last tested it.
-  struct Scratch {
-    std::vector<std::uint32_t> stamp;
-    std::uint32_t query = 0;
-  };
-  //! Unsigned distance from p to the surface (one thread at a time: it uses own scratch).
-  double distance(const Vec3d& p) const { return distance(p, scratch_); }
-  //! The same with the caller's scratch, so threads can query at once; the search stops at
-  //! `limit` (a distance beyond it comes back as some value ≥ limit).
-  double distance(const Vec3d& p, Scratch& scratch, double limit = std::numeric_limits<double>::infinity()) const;
-  const std::vector<std::array<Vec3d, 3>>& triangles() const { return tris_; }
+  //! Unsigned distance from p to the surface (one thread at a time).
+  double distance(const Vec3d& p) const;
 
  private:
   std::vector<std::array<Vec3d, 3>> tris_;
@@ -37,7 +27,8 @@ class SurfaceDistance {
   double cell_ = 1;
   std::array<int, 3> dims_{1, 1, 1};
   std::vector<std::uint32_t> cell_start_, cell_tris_;
-  mutable Scratch scratch_;
+  mutable std::vector<std::uint32_t> stamp_;  // per triangle: the query that last tested it
+  mutable std::uint32_t query_ = 0;
 };
 
 //! The generalised winding number of a triangle soup (Jacobson et al. 2013): the solid angle

@@ -340,13 +340,12 @@ void Simulation::project(double dt, const Progress& progress) {
   // cells in their lexicographic order.
   const bool multigrid = settings_.preconditioner == Preconditioner::Multigrid;
   if (multigrid) {
-    grid_b_.assign(type_.size(), 0.0);
+    grid_diag_.assign(type_.size(), 0.0);
     for (long q = 0; q < m; ++q) {
       const auto [i, j, k] = cells[std::size_t(q)];
-      grid_b_[cell(i, j, k)] = diag[std::size_t(q)];
+      grid_diag_[cell(i, j, k)] = diag[std::size_t(q)];
     }
-    mg_.reset(n_, type_, grid_b_);  // kAir, kFluid, kSolid are its Dirichlet, unknown, Neumann
-    std::fill(grid_b_.begin(), grid_b_.end(), 0.0);
+    mg_.reset(n_, type_, grid_diag_);  // kAir, kFluid, kSolid are its Dirichlet, unknown, Neumann
   }
   // MIC(0) (Bridson's tuning: τ = 0.97, σ = 0.25). The couplings are −1 between fluid cells.
   std::vector<double> precon(multigrid ? 0 : cells.size());
@@ -369,16 +368,18 @@ void Simulation::project(double dt, const Progress& progress) {
   }
   auto apply_precon = [&](const std::vector<double>& r, std::vector<double>& z) {
     if (multigrid) {
+      std::vector<double>& rhs = mg_.rhs();
 #pragma omp parallel for schedule(static)
       for (long q = 0; q < m; ++q) {
         const auto [i, j, k] = cells[std::size_t(q)];
-        grid_b_[cell(i, j, k)] = r[std::size_t(q)];
+        rhs[cell(i, j, k)] = r[std::size_t(q)];
       }
-      mg_.apply(grid_b_, grid_x_);
+      mg_.apply();
+      const std::vector<double>& x = mg_.solution();
 #pragma omp parallel for schedule(static)
       for (long q = 0; q < m; ++q) {
         const auto [i, j, k] = cells[std::size_t(q)];
-        z[std::size_t(q)] = grid_x_[cell(i, j, k)];
+        z[std::size_t(q)] = x[cell(i, j, k)];
       }
       return;
     }

@@ -161,7 +161,7 @@ class Simulation {
   std::vector<double> pressure_;                  // the last solve's p per cell (0 outside the fluid)
   double pressure_dt_ = 0;                        // and its step
   PoissonMultigrid mg_;
-  std::vector<double> grid_b_, grid_x_;           // the preconditioner's input and output, per cell
+  std::vector<double> grid_diag_;                 // the fluid cells' diagonal, per cell, for mg_
 };
 
 }  // namespace facet::fluid

@@ -206,11 +206,4 @@ void PoissonMultigrid::cycle(std::size_t li) {
   }
 }
 
-void PoissonMultigrid::apply(const std::vector<double>& b, std::vector<double>& x) {
-  Level& l0 = levels_[0];
-  l0.b = b;
-  cycle(0);
-  x = l0.x;
-}
-
 }  // namespace facet::fluid

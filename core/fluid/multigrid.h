@@ -28,9 +28,12 @@ class PoissonMultigrid {
   //! Level 0: `n` cells (x fastest), their types and, for unknowns, the diagonal; builds
   //! the coarser levels (storage is reused while `n` stays the same).
   void reset(const std::array<int, 3>& n, const std::vector<std::uint8_t>& type, const std::vector<double>& diag);
-  //! x = M⁻¹ b, one V-cycle from zero, over level 0's cells (b and x hold every cell; only
-  //! unknowns are read and written, x is 0 elsewhere).
-  void apply(const std::vector<double>& b, std::vector<double>& x);
+  //! Level 0's right-hand side b, one value per cell (only unknowns' values are read).
+  std::vector<double>& rhs() { return levels_.at(0).b; }
+  //! solution() = M⁻¹ rhs(): one V-cycle from zero.
+  void apply() { cycle(0); }
+  //! Level 0's x after apply(), one value per cell (0 except at unknowns).
+  const std::vector<double>& solution() const { return levels_.at(0).x; }
   std::size_t levels() const { return levels_.size(); }
 
   int smoothing_sweeps = 2;  //!< red-black pairs before and after the coarse correction

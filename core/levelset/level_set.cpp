@@ -14,8 +14,6 @@ namespace facet::levelset {
 
 namespace {
 
-inline int local_index(int i, int j, int k) { return ((k & 7) * kBlock + (j & 7)) * kBlock + (i & 7); }
-
 // Godunov's upwind |∇φ| from backward (a) and forward (b) differences on each axis, for a
 // front moving outward (φ decreasing, `outward`) or inward.
 inline double godunov(const double a[3], const double b[3], bool outward) {
@@ -140,11 +138,7 @@ double LevelSet::sample_cubic(const Vec3d& p) const {
       const std::size_t byz = block[1][y] + block[2][z];
       const int lyz = local[1][y] + local[2][z];
       double row = 0;
-      for (int x = 0; x < 4; ++x) {
-        const std::size_t b = byz + block[0][x];
-        const std::int32_t slot = table_[b];
-        row += w[0][x] * (slot < 0 ? double(sign_[b] * background_) : double(data_[std::size_t(slot) * kBlockVoxels + std::size_t(lyz + local[0][x])]));
-      }
+      for (int x = 0; x < 4; ++x) row += w[0][x] * block_value(byz + block[0][x], std::size_t(lyz + local[0][x]));
       v += wyz * row;
     }
   return v;
@@ -285,9 +279,10 @@ void LevelSet::set_from(const implicit::Node& field, Progress& progress) {
 }
 
 void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
-  const SurfaceDistance distance(mesh);
-  if (distance.triangles().empty()) throw InvalidInput("the mesh has no faces to take distances to");
-  const WindingNumber winding(distance.triangles());
+  const auto triangles = triangle_soup(mesh);
+  if (triangles.empty()) throw InvalidInput("the mesh has no faces to take distances to");
+  // One hierarchy answers both: the nearest triangle, and the winding number for the sign.
+  const WindingNumber winding(triangles);
   const double h = grid_.spacing;
   // Blocks within the band of the surface, by the distance at their centre.
   const double half_diagonal = 0.5 * (kBlock - 1) * h * std::sqrt(3.0);
@@ -295,16 +290,12 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
   std::vector<char> near(table_.size(), 1);
   std::vector<std::int8_t> side(table_.size(), 1);
   progress.update("distance", 0);
-#pragma omp parallel
-  {
-    SurfaceDistance::Scratch scratch;
-#pragma omp for schedule(dynamic, 16)
-    for (long b = 0; b < nblocks; ++b) {
-      const int bi = int(b % nb_[0]), bj = int(b / nb_[0] % nb_[1]), bk = int(b / (long(nb_[0]) * nb_[1]));
-      const Vec3d c = grid_.point(bi * kBlock, bj * kBlock, bk * kBlock) + Vec3d::Constant(0.5 * (kBlock - 1) * h);
-      near[std::size_t(b)] = dense() || distance.distance(c, scratch, half_diagonal + background_) <= half_diagonal + background_;
-      if (!near[std::size_t(b)]) side[std::size_t(b)] = winding(c) > 0.5 ? -1 : 1;
-    }
+#pragma omp parallel for schedule(dynamic, 16)
+  for (long b = 0; b < nblocks; ++b) {
+    const int bi = int(b % nb_[0]), bj = int(b / nb_[0] % nb_[1]), bk = int(b / (long(nb_[0]) * nb_[1]));
+    const Vec3d c = grid_.point(bi * kBlock, bj * kBlock, bk * kBlock) + Vec3d::Constant(0.5 * (kBlock - 1) * h);
+    near[std::size_t(b)] = dense() || winding.distance(c) <= half_diagonal + background_;
+    if (!near[std::size_t(b)]) side[std::size_t(b)] = winding(c) > 0.5 ? -1 : 1;
   }
   progress.update("distance", 0.1);
   if (!dense()) {
@@ -321,29 +312,25 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
         }
     data_.assign(blocks_.size() * kBlockVoxels, 0.f);
   }
-  // Exact distances, signed by the winding number, block by block (a dense grid's reach out
-  // to 3 blocks: beyond, the search's cost grows with the cube of the distance).
+  // Exact distances, signed by the winding number, block by block (a dense grid's out to 3
+  // blocks, and that distance beyond).
   const double reach = dense() ? 3 * kBlock * h : double(background_);
   const long n = long(blocks_.size());
   std::atomic<long> done{0};
   std::atomic<bool> stop{false};
-#pragma omp parallel
-  {
-    SurfaceDistance::Scratch scratch;
-#pragma omp for schedule(dynamic, 1)
-    for (long s = 0; s < n; ++s) {
-      if (stop.load(std::memory_order_relaxed)) continue;
-      const auto [bi, bj, bk] = blocks_[std::size_t(s)];
-      for (int z = 0; z < kBlock; ++z)
-        for (int y = 0; y < kBlock; ++y)
-          for (int x = 0; x < kBlock; ++x) {
-            const Vec3d p = grid_.point(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z);
-            const double d = std::min(distance.distance(p, scratch, reach), reach);
-            data_[std::size_t(s) * kBlockVoxels + (z * kBlock + y) * kBlock + x] = float(winding(p) > 0.5 ? -d : d);
-          }
-      const long k = ++done;
-      if (k % 64 == 0 && progress.cancelled()) stop = true;
-    }
+#pragma omp parallel for schedule(dynamic, 1)
+  for (long s = 0; s < n; ++s) {
+    if (stop.load(std::memory_order_relaxed)) continue;
+    const auto [bi, bj, bk] = blocks_[std::size_t(s)];
+    for (int z = 0; z < kBlock; ++z)
+      for (int y = 0; y < kBlock; ++y)
+        for (int x = 0; x < kBlock; ++x) {
+          const Vec3d p = grid_.point(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z);
+          const double d = std::min(winding.distance(p), reach);
+          data_[std::size_t(s) * kBlockVoxels + (z * kBlock + y) * kBlock + x] = float(winding(p) > 0.5 ? -d : d);
+        }
+    const long k = ++done;
+    if (k % 64 == 0 && progress.cancelled()) stop = true;
   }
   progress.check();
   progress.update("distance", 1.0);

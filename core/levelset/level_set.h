@@ -37,6 +37,8 @@ namespace facet::levelset {
 
 constexpr int kBlock = 8;  //!< samples per block side
 constexpr int kBlockVoxels = kBlock * kBlock * kBlock;
+//! Sample (i, j, k)'s place in its block.
+inline int local_index(int i, int j, int k) { return ((k & 7) * kBlock + (j & 7)) * kBlock + (i & 7); }
 
 class LevelSet {
  public:
@@ -56,10 +58,7 @@ class LevelSet {
     i = std::clamp(i, 0, grid_.samples[0] - 1);
     j = std::clamp(j, 0, grid_.samples[1] - 1);
     k = std::clamp(k, 0, grid_.samples[2] - 1);
-    const std::size_t b = block_index(i >> 3, j >> 3, k >> 3);
-    const std::int32_t slot = table_[b];
-    if (slot < 0) return sign_[b] * background_;
-    return data_[std::size_t(slot) * kBlockVoxels + std::size_t((((k & 7) * kBlock + (j & 7)) * kBlock) + (i & 7))];
+    return block_value(block_index(i >> 3, j >> 3, k >> 3), std::size_t(local_index(i, j, k)));
   }
   //! φ at a point, trilinear between samples.
   double sample(const Vec3d& p) const;
@@ -134,6 +133,11 @@ class LevelSet {
   bool may_hold_surface(const implicit::Node& field, int bi, int bj, int bk, double& centre_value) const;
   std::size_t block_index(int bi, int bj, int bk) const {
     return (std::size_t(bk) * nb_[1] + bj) * nb_[0] + bi;
+  }
+  //! φ at place `local` of block b: stored, or the block's side of the band when inactive.
+  float block_value(std::size_t b, std::size_t local) const {
+    const std::int32_t slot = table_[b];
+    return slot < 0 ? sign_[b] * background_ : data_[std::size_t(slot) * kBlockVoxels + local];
   }
   //! Runs f(i, j, k, slot) for every active sample, blocks in parallel.
   template <class F> void for_each_active(F&& f) const;

@@ -47,8 +47,7 @@ class JobManager::StoredMeshes final : public SceneMeshes {
     const std::optional<MeshRecord> rec = manager_.store_.get_mesh(id);
     if (!rec) throw InvalidInput("no mesh with id '" + id + "'");
     Found found;
-    if (rec->stats.contains("bbox"))
-      found.box = {vec3_of(rec->stats["bbox"]["min"]), vec3_of(rec->stats["bbox"]["max"])};
+    found.box = stats_bbox(rec->stats);
     if (!read_now_) {
       found.load = [&manager = manager_, r = *rec] { return std::make_shared<const Mesh>(manager.load_mesh(r)); };
       return found;

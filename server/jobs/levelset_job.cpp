@@ -145,6 +145,8 @@ struct Setup {
   implicit::NodePtr source;  // null: the input mesh
   std::vector<Op> ops;
   implicit::Grid grid;
+  int slice_axis = 0;         // with `slice`: the plane, checked to lie in the grid
+  double slice_position = 0;
 };
 
 // Everything a job needs before it runs; ParamErrors (pointers under /params) otherwise.
@@ -181,11 +183,13 @@ Setup setup(const json& p, bool has_input, const SceneMeshes* meshes, const Boun
     resolution = int(n);
   }
   s.grid = implicit::make_grid(box, resolution);
-  if (p.contains("slice") && p["slice"].contains("position") && !(has_input && !input_box)) {
-    const int axis = p["slice"].value("axis", std::string("x"))[0] - 'x';
-    const double lo = s.grid.origin[axis], hi = lo + (s.grid.samples[axis] - 1) * s.grid.spacing;
-    const double position = p["slice"]["position"].get<double>();
-    if (!(position >= lo && position <= hi))
+  if (p.contains("slice")) {
+    const json& sl = p["slice"];
+    s.slice_axis = sl.value("axis", std::string("x"))[0] - 'x';
+    const double lo = s.grid.origin[s.slice_axis], hi = lo + (s.grid.samples[s.slice_axis] - 1) * s.grid.spacing;
+    s.slice_position = sl.value("position", 0.5 * (lo + hi));
+    // (A check with an input mesh has no grid yet: the run checks again.)
+    if (!(s.slice_position >= lo && s.slice_position <= hi) && !(has_input && !input_box))
       bad("/params/slice/position", "must lie in the grid: " + std::to_string(lo) + " to " + std::to_string(hi) + " on that axis");
   }
   const int band = p.value("narrow_band", 3);
@@ -205,8 +209,7 @@ std::vector<ParamError> check_levelset(const json& p, const JobInputs& in) {
 JobSize levelset_size(const json& input_stats, const json& p, const JobInputs& in) {
   if (input_stats.is_null()) return {0, setup(p, false, in.scene_meshes).grid.cells()};
   // The grid over the input's box, from its stats (an empty mesh has none).
-  BoundingBox box;
-  if (input_stats.contains("bbox")) box = {vec3_of(input_stats["bbox"]["min"]), vec3_of(input_stats["bbox"]["max"])};
+  const BoundingBox box = stats_bbox(input_stats);
   return {0, setup(p, true, in.scene_meshes, &box).grid.cells()};
 }
 
@@ -256,10 +259,8 @@ JobResult run_levelset(const JobInputs& in, const json& params, Progress& progre
   }
   JobResult out;
   if (params.contains("slice")) {
-    const json& sl = params["slice"];
-    const int axis = sl["axis"].get<std::string>()[0] - 'x';
-    const double lo = s.grid.origin[axis], hi = lo + (s.grid.samples[axis] - 1) * s.grid.spacing;
-    const double position = sl.value("position", 0.5 * (lo + hi));  // in the grid: setup checked it
+    const int axis = s.slice_axis;
+    const double position = s.slice_position;
     const int scale = std::max(1, 512 / std::max(s.grid.samples[(axis + 1) % 3], s.grid.samples[(axis + 2) % 3]));
     const LevelSet::Slice img = ls.slice(axis, position, scale);
     JobResult::Image image{"slice", {}, io::encode_png(img.rgba, img.width, img.height)};
@@ -272,7 +273,7 @@ JobResult run_levelset(const JobInputs& in, const json& params, Progress& progre
     image.quad.add_face({0, 3, 2});
     image.quad.add_face({0, 2, 1});
     out.images.push_back(std::move(image));
-    out.report["slice"] = {{"axis", sl["axis"]}, {"position", position}, {"width", img.width}, {"height", img.height}, {"range", img.range}};
+    out.report["slice"] = {{"axis", params["slice"]["axis"]}, {"position", position}, {"width", img.width}, {"height", img.height}, {"range", img.range}};
   }
   SubProgress last(progress, parts - 1, parts);
   implicit::ExtractStats st;

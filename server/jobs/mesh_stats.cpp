@@ -21,6 +21,11 @@ json mesh_stats(const Mesh& mesh) {
   return s;
 }
 
+BoundingBox stats_bbox(const json& stats) {
+  if (!stats.contains("bbox")) return {};
+  return {vec3_of(stats["bbox"]["min"]), vec3_of(stats["bbox"]["max"])};
+}
+
 std::string encode_result(const JobResult& result, io::Format format, const std::string& extras_json) {
   std::vector<io::SceneNode> nodes;
   if (!result.frames.empty() && (format == io::Format::Glb || format == io::Format::Gltf)) {

@@ -113,6 +113,8 @@ inline Vec3d vec3_of(const json& a) { return {a[0].get<double>(), a[1].get<doubl
 
 //! Summary figures of a mesh: counts, bounding box, attributes.
 json mesh_stats(const Mesh& mesh);
+//! The bounding box of mesh_stats (empty for a mesh without vertices).
+BoundingBox stats_bbox(const json& stats);
 //! What a job that builds a surface reports of it: triangles, vertices, watertight,
 //! manifold, boundary_loops, shells, genus.
 json surface_report(const Mesh& mesh);

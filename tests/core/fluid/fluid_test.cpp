@@ -163,18 +163,21 @@ TEST(Multigrid, VCycleIsSymmetricPositiveAndReducesTheError) {
   mg.reset(pc.n, pc.type, pc.diag);
   EXPECT_GE(mg.levels(), 2u);
   std::mt19937 rng(3);
-  std::vector<double> mx, my;
+  auto precondition = [&](const std::vector<double>& b) {
+    mg.rhs() = b;
+    mg.apply();
+    return mg.solution();
+  };
   for (int t = 0; t < 5; ++t) {
     const auto x = pc.random(rng), y = pc.random(rng);
-    mg.apply(x, mx);
-    mg.apply(y, my);
+    const auto mx = precondition(x), my = precondition(y);
     EXPECT_NEAR(dot(y, mx), dot(x, my), 1e-10 * std::sqrt(dot(x, x) * dot(y, y)));
     EXPECT_GT(dot(x, mx), 0);
   }
   // As a solver, each cycle (x ← x + M⁻¹(b − A x)) cuts the error's energy norm by a factor.
   const auto exact = pc.random(rng);
   const auto b = pc.apply(exact);
-  std::vector<double> x(b.size(), 0), dx;
+  std::vector<double> x(b.size(), 0);
   auto energy_error = [&] {
     std::vector<double> e(x.size());
     for (std::size_t q = 0; q < e.size(); ++q) e[q] = x[q] - exact[q];
@@ -184,7 +187,7 @@ TEST(Multigrid, VCycleIsSymmetricPositiveAndReducesTheError) {
   for (int it = 0; it < 6; ++it) {
     auto r = pc.apply(x);
     for (std::size_t q = 0; q < r.size(); ++q) r[q] = b[q] - r[q];
-    mg.apply(r, dx);
+    const auto dx = precondition(r);
     for (std::size_t q = 0; q < x.size(); ++q) x[q] += dx[q];
     const double after = energy_error();
     EXPECT_LT(after, 0.5 * before) << "cycle " << it;

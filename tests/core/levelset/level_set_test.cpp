@@ -250,14 +250,14 @@ TEST(LevelSet, MeshSignedDistanceMatchesBruteForce) {
   LevelSet ls(g, 3);
   Progress p;
   ls.set_from_mesh(mesh, p);
-  const SurfaceDistance sd(mesh);
+  const auto triangles = triangle_soup(mesh);
   int checked = 0, inside = 0;
   for (int k = 0; k < g.samples[2]; k += 3)
     for (int j = 0; j < g.samples[1]; j += 2)
       for (int i = 0; i < g.samples[0]; i += 2) {
         const double phi = ls.at(i, j, k);
         if (std::abs(phi) >= 0.99 * ls.background()) continue;  // outside the band: its sign only
-        const auto [d, w] = brute_force(sd.triangles(), g.point(i, j, k));
+        const auto [d, w] = brute_force(triangles, g.point(i, j, k));
         ASSERT_NEAR(std::abs(phi), d, 1e-5 * g.spacing + 1e-6 * d) << i << " " << j << " " << k;
         ASSERT_EQ(phi < 0, w > 0.5) << "winding number " << w;
         ++checked;
