@@ -100,19 +100,22 @@ add_library(facet_jobs STATIC
 target_link_libraries(facet_jobs PUBLIC facet_core facet_io nlohmann_json::nlohmann_json PRIVATE OpenMP::OpenMP_CXX)
 target_compile_definitions(facet_jobs PUBLIC FACET_VERSION="${PROJECT_VERSION}")
 
-# server: the store (SQLite + blobs), the job queue and workers, the HTTP API.
+# server: the stores (SQLite + blobs on one machine; PostgreSQL for replicas), the job queue
+# and workers, the HTTP API.
 find_package(SQLite3 REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(Threads REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 add_library(facet_server STATIC
+  server/jobs/store.cpp
   server/jobs/sqlite_store.cpp
-  server/jobs/job_record.cpp
+  server/jobs/postgres_store.cpp
   server/jobs/job_manager.cpp
   server/http/problem.cpp
   server/http/server.cpp
 )
-target_link_libraries(facet_server PUBLIC facet_jobs PkgConfig::HTTPLIB SQLite::SQLite3 OpenSSL::Crypto Threads::Threads)
+target_link_libraries(facet_server PUBLIC facet_jobs PkgConfig::HTTPLIB PkgConfig::LIBPQ SQLite::SQLite3 OpenSSL::Crypto Threads::Threads)
 
 # The executable: the CLI verbs and `facet serve`.
 add_executable(facet

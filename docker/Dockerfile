@@ -7,7 +7,7 @@ RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       build-essential cmake ninja-build pkg-config \
       libeigen3-dev libdraco-dev libtinygltf-dev nlohmann-json3-dev \
-      libcpp-httplib-dev libssl-dev libsqlite3-dev zlib1g-dev \
+      libcpp-httplib-dev libssl-dev libsqlite3-dev libpq-dev zlib1g-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY CMakeLists.txt ./
@@ -21,7 +21,7 @@ RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DFACET_TESTS=OFF \
 FROM debian:bookworm-slim
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      libdraco7 libtinygltf2d libcpp-httplib0.11 libssl3 libsqlite3-0 libgomp1 \
+      libdraco7 libtinygltf2d libcpp-httplib0.11 libssl3 libsqlite3-0 libpq5 libgomp1 \
  && apt-get clean \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/* /var/cache/debconf/*-old /var/log/apt /var/log/dpkg.log \
  && useradd --system --uid 10001 --home-dir /data --shell /usr/sbin/nologin facet \
@@ -50,7 +50,12 @@ ENV FACET_HOST=0.0.0.0 \
     FACET_PROTO_DIR=/usr/share/facet/proto \
     FACET_WEB_DIR=/usr/share/facet/web \
     FACET_CORS_ORIGIN= \
-    FACET_API_KEYS=
+    FACET_API_KEYS= \
+    FACET_STORE=sqlite \
+    FACET_DATABASE_URL= \
+    FACET_ARTIFACT_DIR= \
+    FACET_REPLICA_ID= \
+    FACET_LEASE_SECONDS=30
 USER facet
 VOLUME ["/data"]
 EXPOSE 8080

@@ -58,3 +58,49 @@ if(NODE AND NOT FACET_SANITIZE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node/node_
 elseif(NOT FACET_SANITIZE)
   message(WARNING "playwright-core not installed (tests/node): run scripts/install-deps")
 endif()
+
+# The PostgreSQL store: a throwaway server (scripts/pg-test-cluster: initdb in the build
+# folder, run as the unprivileged user postgres when root) for the API suite run again on
+# PostgreSQL and for the cluster suite (replicas behind Debian's nginx).
+find_program(PG_INITDB initdb PATHS /usr/lib/postgresql/15/bin /usr/lib/postgresql/16/bin NO_DEFAULT_PATH)
+if(PG_INITDB)
+  set(FACET_PG_DIR ${CMAKE_BINARY_DIR}/pg-test)
+  if(FACET_SANITIZE)
+    set(FACET_PG_PORT 55433)
+  else()
+    set(FACET_PG_PORT 55432)
+  endif()
+  set(FACET_PG_URL "host=127.0.0.1 port=${FACET_PG_PORT} user=facet dbname=postgres")
+  add_test(NAME postgres_start COMMAND ${PROJECT_SOURCE_DIR}/scripts/pg-test-cluster start ${FACET_PG_DIR} ${FACET_PG_PORT})
+  add_test(NAME postgres_stop COMMAND ${PROJECT_SOURCE_DIR}/scripts/pg-test-cluster stop ${FACET_PG_DIR})
+  set_tests_properties(postgres_start PROPERTIES FIXTURES_SETUP postgres LABELS postgres TIMEOUT 120)
+  set_tests_properties(postgres_stop PROPERTIES FIXTURES_CLEANUP postgres LABELS postgres TIMEOUT 120)
+  # Under the sanitizers, without the suites that time a 1.3 M triangle job (as scripts/test).
+  set(api_filter "*")
+  if(FACET_SANITIZE)
+    set(api_filter "-Api.CancelQueuedAndRunningJobs:Api.SurvivesSigkillMidJob:Api.SigtermRequeuesRunningJobs:Api.RunTimeLimitFailsTheJob:Api.SeveralListenersFollowOneJob")
+  endif()
+  add_test(NAME api_tests_postgres COMMAND api_tests --gtest_filter=${api_filter})
+  set_tests_properties(api_tests_postgres PROPERTIES FIXTURES_REQUIRED postgres FIXTURES_SETUP glb_outputs LABELS postgres TIMEOUT 1200
+    ENVIRONMENT "FACET_TEST_DATABASE_URL=${FACET_PG_URL}")
+  find_program(NGINX nginx PATHS /usr/sbin)
+  if(NGINX AND NOT FACET_SANITIZE)
+    # One process: it starts a PostgreSQL of its own (it restarts it mid-run), replicas and nginx.
+    add_executable(cluster_tests cluster/cluster_test.cpp)
+    target_link_libraries(cluster_tests PRIVATE facet_server GTest::gtest_main)
+    add_dependencies(cluster_tests facet)
+    target_compile_definitions(cluster_tests PRIVATE
+      FACET_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+      FACET_TEST_OUTPUT_DIR="${FACET_TEST_OUTPUT_DIR}"
+      FACET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      FACET_EXE="$<TARGET_FILE:facet>"
+      FACET_NGINX="${NGINX}"
+      FACET_CLUSTER_DIR="${CMAKE_BINARY_DIR}/cluster-test")
+    add_test(NAME cluster_tests COMMAND cluster_tests)
+    set_tests_properties(cluster_tests PROPERTIES LABELS cluster TIMEOUT 900)
+  elseif(NOT FACET_SANITIZE)
+    message(WARNING "nginx not installed: no cluster tests (run scripts/install-deps)")
+  endif()
+elseif(NOT FACET_SANITIZE)
+  message(WARNING "PostgreSQL server not installed: no PostgreSQL tests (run scripts/install-deps)")
+endif()

@@ -20,6 +20,11 @@ const char* kServeUsage =
     "  --host H               FACET_HOST              listen address (127.0.0.1)\n"
     "  --port P               FACET_PORT              port (8080; 0 picks a free one)\n"
     "  --data DIR             FACET_DATA              data directory (./data)\n"
+    "  --store S              FACET_STORE             sqlite (one machine) or postgres (replicas) (sqlite)\n"
+    "  --database-url U       FACET_DATABASE_URL      PostgreSQL connection (postgresql://user@host:5432/db)\n"
+    "  --artifact-dir DIR     FACET_ARTIFACT_DIR      postgres: mesh files in this shared folder (large objects)\n"
+    "  --replica-id ID        FACET_REPLICA_ID        this replica's name in the queue (host name + random)\n"
+    "  --lease-seconds S      FACET_LEASE_SECONDS     a dead replica's job runs elsewhere after S (30)\n"
     "  --workers N            FACET_WORKERS           job worker threads (number of cores)\n"
     "  --max-upload-bytes B   FACET_MAX_UPLOAD_BYTES  upload limit, 413 above (536870912)\n"
     "  --max-faces N          FACET_MAX_FACES         faces per mesh, 422 above (50000000)\n"
@@ -74,6 +79,11 @@ int serve_main(int argc, char** argv) {
     if (f == "--host") o.host = v;
     else if (f == "--port") o.port = static_cast<int>(number(f, v));
     else if (f == "--data") o.data_dir = v;
+    else if (f == "--store") o.store = v;
+    else if (f == "--database-url") o.database_url = v;
+    else if (f == "--artifact-dir") o.artifact_dir = v;
+    else if (f == "--replica-id") o.queue.replica_id = v;
+    else if (f == "--lease-seconds") o.queue.lease_seconds = number(f, v);
     else if (f == "--workers") o.workers = static_cast<int>(number(f, v));
     else if (f == "--max-upload-bytes") o.limits.max_upload_bytes = static_cast<std::size_t>(number(f, v));
     else if (f == "--max-faces") o.limits.max_faces = static_cast<std::size_t>(number(f, v));
@@ -100,8 +110,8 @@ int serve_main(int argc, char** argv) {
 
   http::Server server(o);
   const int port = server.bind();
-  std::fprintf(stderr, "facet %s serving http://%s:%d (data %s, %d workers%s)\n", FACET_VERSION, o.host.c_str(), port,
-               o.data_dir.c_str(), o.workers > 0 ? o.workers : static_cast<int>(std::thread::hardware_concurrency()),
+  std::fprintf(stderr, "facet %s serving http://%s:%d (%s store, data %s, %d workers%s)\n", FACET_VERSION, o.host.c_str(), port,
+               o.store.c_str(), o.data_dir.c_str(), o.workers > 0 ? o.workers : static_cast<int>(std::thread::hardware_concurrency()),
                o.api_keys.empty() ? "" : ", API keys required");
   std::thread listener([&] { server.listen(); });
   int sig = 0;

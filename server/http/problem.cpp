@@ -27,6 +27,12 @@ HttpError to_http_error(std::exception_ptr error) {
     return h;
   } catch (const InvalidInput& e) {
     return HttpError(400, "Bad Request", e.what());
+  } catch (const jobs::StoreUnavailable& e) {
+    std::string detail = e.what();
+    detail.append("; retry shortly");
+    HttpError h(503, "Service Unavailable", detail);
+    h.headers["Retry-After"] = std::to_string(2);
+    return h;
   } catch (const std::bad_alloc&) {
     return HttpError(503, "Service Unavailable", "out of memory");
   } catch (const std::exception& e) {

@@ -148,8 +148,21 @@ struct Server::Impl {
 
   explicit Impl(ServerOptions o) : opt(std::move(o)) {
     if (opt.workers <= 0) opt.workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    store = jobs::open_sqlite_store(opt.data_dir);
-    manager = std::make_unique<jobs::JobManager>(*store, jobs::JobRegistry::builtin(), opt.limits, opt.workers);
+    if (opt.queue.replica_id.empty()) {
+      char host[256] = "replica";
+      ::gethostname(host, sizeof host - 1);
+      opt.queue.replica_id = opt.store == "postgres" ? std::string(host) + "-" + jobs::random_id("").substr(0, 6) : "local";
+    }
+    if (!(opt.queue.lease_seconds >= 1)) throw InvalidInput("the lease must be at least 1 second");
+    if (opt.store == "postgres") {
+      if (opt.database_url.empty()) throw InvalidInput("FACET_STORE=postgres needs FACET_DATABASE_URL (or --database-url)");
+      store = jobs::open_postgres_store({opt.database_url, opt.artifact_dir, (fs::path(opt.data_dir) / "cache").string()});
+    } else if (opt.store == "sqlite") {
+      store = jobs::open_sqlite_store(opt.data_dir);
+    } else {
+      throw InvalidInput("the store must be sqlite or postgres, got '" + opt.store + "'");
+    }
+    manager = std::make_unique<jobs::JobManager>(*store, jobs::JobRegistry::builtin(), opt.limits, opt.workers, opt.queue);
     const int threads = std::max(8, opt.http_threads);
     http.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
     http.set_payload_max_length(opt.limits.max_upload_bytes);
@@ -245,7 +258,9 @@ struct Server::Impl {
   void install_routes() {
     http.Get("/healthz", [this](const httplib::Request&, httplib::Response& res) {
       const bool ok = store->healthy();
-      send_json(res, ok ? 200 : 503, {{"status", ok ? "ok" : "degraded"}, {"version", FACET_VERSION}, {"store", ok ? "ok" : "unreachable"}});
+      send_json(res, ok ? 200 : 503,
+                {{"status", ok ? "ok" : "degraded"}, {"version", FACET_VERSION}, {"store", ok ? "ok" : "unreachable"},
+                 {"store_kind", opt.store}, {"replica", opt.queue.replica_id}});
     });
     http.Get("/metrics", [this](const httplib::Request&, httplib::Response& res) { res.set_content(metrics(), "text/plain; version=0.0.4"); });
     http.Get("/openapi.json", [this](const httplib::Request&, httplib::Response& res) {
@@ -329,7 +344,7 @@ struct Server::Impl {
       std::optional<std::string> png;
       if (!r.result_mesh.empty()) {
         const jobs::MeshRecord m = mesh_or_404(r.result_mesh);
-        std::ifstream in(store->blob_path(m.sha256), std::ios::binary);
+        std::ifstream in(store->local_blob(m.sha256), std::ios::binary);
         const std::string glb((std::istreambuf_iterator<char>(in)), {});
         png = io::glb_image(glb, name);
       }
@@ -406,7 +421,7 @@ struct Server::Impl {
     const io::Format want = query_format(req, io::Format::Glb);
     const bool draco = query_bool(req, "draco", true);
     const io::Format have = io::parse_format(m.format);
-    const std::string path = store->blob_path(m.sha256);
+    const std::string path = store->local_blob(m.sha256);
     // The stored file as it is when it already is what was asked for (results are Draco GLB).
     const bool stored_is_draco = have == io::Format::Glb && !m.source_job.empty();
     if (want == have && (want != io::Format::Glb || draco == stored_is_draco)) {
@@ -514,6 +529,8 @@ struct Server::Impl {
 
   std::string metrics() {
     std::string out;
+    out += "# HELP facet_replica_info This replica's id and store.\n# TYPE facet_replica_info gauge\nfacet_replica_info{replica=\"" +
+           escape_label(opt.queue.replica_id) + "\",store=\"" + opt.store + "\"} 1\n";
     out += "# HELP facet_http_requests_total HTTP requests by route and status.\n# TYPE facet_http_requests_total counter\n";
     {
       std::lock_guard lock(metrics_mu);
@@ -587,6 +604,11 @@ ServerOptions options_from_environment() {
   if (auto v = env("FACET_HOST")) o.host = *v;
   o.port = static_cast<int>(num("FACET_PORT", o.port));
   if (auto v = env("FACET_DATA")) o.data_dir = *v;
+  if (auto v = env("FACET_STORE")) o.store = *v;
+  if (auto v = env("FACET_DATABASE_URL")) o.database_url = *v;
+  if (auto v = env("FACET_ARTIFACT_DIR")) o.artifact_dir = *v;
+  if (auto v = env("FACET_REPLICA_ID")) o.queue.replica_id = *v;
+  o.queue.lease_seconds = num("FACET_LEASE_SECONDS", o.queue.lease_seconds);
   o.workers = static_cast<int>(num("FACET_WORKERS", o.workers));
   o.limits.max_upload_bytes = static_cast<std::size_t>(num("FACET_MAX_UPLOAD_BYTES", double(o.limits.max_upload_bytes)));
   o.limits.max_faces = static_cast<std::size_t>(num("FACET_MAX_FACES", double(o.limits.max_faces)));

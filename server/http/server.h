@@ -14,6 +14,10 @@ struct ServerOptions {
   std::string host = "127.0.0.1";
   int port = 8080;               //!< 0 picks a free port
   std::string data_dir = "data";
+  std::string store = "sqlite";  //!< sqlite (one machine) or postgres (replicas sharing a database)
+  std::string database_url;      //!< FACET_DATABASE_URL, for postgres
+  std::string artifact_dir;      //!< postgres: blobs in this shared directory instead of large objects
+  jobs::QueueOptions queue;      //!< replica id, lease
   int workers = 0;               //!< job worker threads; 0 = number of cores
   int http_threads = 64;         //!< connection threads (event streams hold one each)
   jobs::Limits limits;

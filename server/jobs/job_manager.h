@@ -1,13 +1,15 @@
 #pragma once
-// JobManager: the queue and the worker pool (separate from the HTTP threads), live progress
-// and events, cancellation, the run-time limit, restart recovery and graceful shutdown.
-// One Progress object per running job carries both progress (to /events) and cancellation
-// (from DELETE) into the algorithm.
+// JobManager: the worker pool (separate from the HTTP threads) over the store's queue, live
+// progress and events, cancellation, the run-time limit, leases, restart recovery and
+// graceful shutdown. The queue is in the store, so several replicas on one PostgreSQL share
+// it: a worker claims a job for a lease that a heartbeat renews, progress reaches the store
+// (and other replicas' event streams) from the heartbeat, and a cancel reaches the replica
+// running the job through the store. One Progress object per running job carries both
+// progress and cancellation into the algorithm.
 
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
-#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -45,9 +47,18 @@ struct JobCounts {
   std::size_t queued = 0, running = 0;
 };
 
+//! How this replica takes part in the shared queue.
+struct QueueOptions {
+  std::string replica_id;     //!< the lease owner's name (FACET_REPLICA_ID); empty: "local" for
+                              //!< SQLite, the host name and a random suffix for PostgreSQL
+  double lease_seconds = 30;  //!< a dead replica's job is claimed again after this
+  int max_attempts = 3;       //!< claims of one job before it fails
+  double poll_seconds = 1;    //!< workers look at the queue at least this often
+};
+
 class JobManager {
  public:
-  JobManager(Store& store, const JobRegistry& registry, Limits limits, int workers);
+  JobManager(Store& store, const JobRegistry& registry, Limits limits, int workers, QueueOptions queue = {});
   ~JobManager();
 
   //! Validates input.mesh, stores and queues the job; throws ParamErrors, QueueFull, or
@@ -77,28 +88,38 @@ class JobManager {
 
   JobCounts counts();
   const Limits& limits() const { return limits_; }
+  const QueueOptions& queue_options() const { return queue_; }
   Store& store() { return store_; }
 
  private:
   struct Live;
   void worker_loop();
   void watchdog_loop();
+  void heartbeat(const std::shared_ptr<Live>& live, std::chrono::steady_clock::time_point now);
   void run(const std::shared_ptr<Live>& live);
-  void finish(const std::shared_ptr<Live>& live);
+  void on_store_change(const std::string& kind, const std::string& id);
+  template <class F>
+  auto waiting_for_store(Live& live, F&& fn) -> decltype(fn());
+  bool giving_up();
+  std::shared_ptr<Live> find_live(const std::string& id);
 
   class StoredMeshes;
   Store& store_;
   const JobRegistry& registry_;
   std::unique_ptr<SceneMeshes> scene_meshes_;  // a StoredMeshes for checks
   Limits limits_;
+  QueueOptions queue_;
   std::mutex mu_;
-  std::condition_variable queue_cv_;
-  std::deque<std::string> queue_;
-  std::map<std::string, std::shared_ptr<Live>> live_;  // queued and running jobs, and recent ones
+  std::condition_variable queue_cv_;   // workers: maybe a job to claim
+  std::uint64_t queue_gen_ = 1;        // raised by "queued" changes and by claims
+  std::condition_variable change_cv_;  // waiters on jobs running elsewhere
+  std::uint64_t change_gen_ = 0;       // raised by every change in the store
+  std::map<std::string, std::shared_ptr<Live>> live_;  // jobs running here
   std::vector<std::thread> workers_;
   std::thread watchdog_;
   std::atomic<bool> stopping_{false};
   std::atomic<bool> accepting_{true};
+  std::chrono::steady_clock::time_point give_up_{std::chrono::steady_clock::time_point::max()};  // shutdown: stop retrying the store
   double mean_job_seconds_ = 1.0;
   JobCounts counts_;
 };

@@ -1,5 +1,8 @@
 // The HTTP API through real HTTP: the server runs in this process on a free port (or as a
-// child process where it must be killed), with a fresh data directory per test.
+// child process where it must be killed), with a fresh data directory per test. With
+// FACET_TEST_DATABASE_URL (a libpq connection string to a scratch PostgreSQL, as ctest's
+// api_tests_postgres gives), every server runs on the PostgreSQL store instead, each test
+// in a database of its own: the same tests pass against both stores.
 #include "tests/test_meshes.h"  // Eigen before <httplib.h> (whose <resolv.h> defines _res)
 
 #include <gtest/gtest.h>
@@ -10,10 +13,13 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
+#include <libpq-fe.h>
 #include <sqlite3.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cctype>
+#include <map>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
@@ -40,12 +46,37 @@ std::string fresh_dir(const std::string& name) {
 
 std::string file_bytes(const std::string& path) { return io::read_file(path); }
 
+const char* test_database_url() {
+  const char* v = std::getenv("FACET_TEST_DATABASE_URL");
+  return v && *v ? v : nullptr;
+}
+
+// A new, empty database on the test server; its connection string.
+std::string fresh_database(const std::string& name) {
+  std::string db = "t_";
+  for (char ch : name) db += std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
+  db += "_" + std::to_string(::getpid());
+  PGconn* c = PQconnectdb(test_database_url());
+  EXPECT_EQ(PQstatus(c), CONNECTION_OK) << PQerrorMessage(c);
+  for (const std::string& sql : {"DROP DATABASE IF EXISTS " + db + " WITH (FORCE)", "CREATE DATABASE " + db}) {
+    PGresult* r = PQexec(c, sql.c_str());
+    EXPECT_EQ(PQresultStatus(r), PGRES_COMMAND_OK) << PQerrorMessage(c);
+    PQclear(r);
+  }
+  PQfinish(c);
+  return std::string(test_database_url()) + " dbname=" + db;  // the last dbname counts
+}
+
 // A server in this process.
 struct TestServer {
   explicit TestServer(const std::string& name, http::ServerOptions o = {}) {
     o.host = "127.0.0.1";
     o.port = 0;
     if (o.data_dir == "data") o.data_dir = fresh_dir(name);
+    if (test_database_url() && o.store == "sqlite") {
+      o.store = "postgres";
+      o.database_url = fresh_database(name);
+    }
     if (o.workers == 0) o.workers = 2;
     o.log_requests = false;
     o.proto_dir = std::string(FACET_SOURCE_DIR) + "/proto";
@@ -196,6 +227,7 @@ TEST(Api, MeshNamesAndTheMeshList) {
 }
 
 TEST(Api, StoreOfSchemaOneIsMigrated) {
+  if (test_database_url()) GTEST_SKIP() << "a SQLite migration";
   // A data directory written before meshes had names (schema 1) opens and keeps its meshes.
   const std::string dir = fresh_dir("migrate");
   std::string id, sha;
@@ -629,11 +661,18 @@ int free_port() {
   return ntohs(a.sin_port);
 }
 
+// On PostgreSQL the child keeps its replica id across restarts, so it takes its own jobs back.
 pid_t start_child(const std::string& data, int port, const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> args = {FACET_EXE, "serve", "--port", std::to_string(port), "--data", data, "--workers", "1", "--quiet-log"};
+  if (test_database_url()) {
+    static std::map<std::string, std::string> databases;  // one per data directory
+    std::string& url = databases[data];
+    if (url.empty()) url = fresh_database(fs::path(data).filename().string());
+    args.insert(args.end(), {"--store", "postgres", "--database-url", url, "--replica-id", "child"});
+  }
+  args.insert(args.end(), extra.begin(), extra.end());
   const pid_t pid = fork();
   if (pid == 0) {
-    std::vector<std::string> args = {FACET_EXE, "serve", "--port", std::to_string(port), "--data", data, "--workers", "1", "--quiet-log"};
-    args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
@@ -686,7 +725,9 @@ TEST(Api, SurvivesSigkillMidJob) {
   int status = 0;
   ::waitpid(pid, &status, 0);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
-  for (const auto& e : fs::directory_iterator(fs::path(data) / "tmp")) ADD_FAILURE() << "left behind: " << e.path();
+  const fs::path tmp = fs::path(data) / (test_database_url() ? "cache/tmp" : "tmp");
+  ASSERT_TRUE(fs::is_directory(tmp));
+  for (const auto& e : fs::directory_iterator(tmp)) ADD_FAILURE() << "left behind: " << e.path();
 }
 
 TEST(Api, SigtermRequeuesRunningJobs) {
