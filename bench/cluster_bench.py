@@ -4,7 +4,7 @@ and the queue's claim latency (a job's started_at minus its created_at, one job 
 
     python3 bench/cluster_bench.py [--jobs 600] [--clients 8] [--build build]
 
-Starts its own PostgreSQL (scripts/pg-test-cluster, port 55440) and `facet serve --store
+Starts its own PostgreSQL (scripts/pg-test-cluster, port 25440) and `facet serve --store
 postgres` replicas on loopback; the clients submit round robin to the replicas directly (no
 balancer in the way) and the run ends when the database has every job finished. Only the
 standard library; psql reads the timestamps.
@@ -24,7 +24,7 @@ import urllib.request
 from datetime import datetime
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PG_PORT = 55440
+PG_PORT = 25440  # below the ephemeral port range
 
 
 def free_port():

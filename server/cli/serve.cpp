@@ -25,6 +25,7 @@ const char* kServeUsage =
     "  --artifact-dir DIR     FACET_ARTIFACT_DIR      postgres: mesh files in this shared folder (large objects)\n"
     "  --replica-id ID        FACET_REPLICA_ID        this replica's name in the queue (host name + random)\n"
     "  --lease-seconds S      FACET_LEASE_SECONDS     a dead replica's job runs elsewhere after S (30)\n"
+    "  --store-wait S         FACET_STORE_WAIT        postgres: wait this long for the database at start (60)\n"
     "  --workers N            FACET_WORKERS           job worker threads (number of cores)\n"
     "  --max-upload-bytes B   FACET_MAX_UPLOAD_BYTES  upload limit, 413 above (536870912)\n"
     "  --max-faces N          FACET_MAX_FACES         faces per mesh, 422 above (50000000)\n"
@@ -84,6 +85,7 @@ int serve_main(int argc, char** argv) {
     else if (f == "--artifact-dir") o.artifact_dir = v;
     else if (f == "--replica-id") o.queue.replica_id = v;
     else if (f == "--lease-seconds") o.queue.lease_seconds = number(f, v);
+    else if (f == "--store-wait") o.store_wait_seconds = number(f, v);
     else if (f == "--workers") o.workers = static_cast<int>(number(f, v));
     else if (f == "--max-upload-bytes") o.limits.max_upload_bytes = static_cast<std::size_t>(number(f, v));
     else if (f == "--max-faces") o.limits.max_faces = static_cast<std::size_t>(number(f, v));

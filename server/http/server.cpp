@@ -156,7 +156,18 @@ struct Server::Impl {
     if (!(opt.queue.lease_seconds >= 1)) throw InvalidInput("the lease must be at least 1 second");
     if (opt.store == "postgres") {
       if (opt.database_url.empty()) throw InvalidInput("FACET_STORE=postgres needs FACET_DATABASE_URL (or --database-url)");
-      store = jobs::open_postgres_store({opt.database_url, opt.artifact_dir, (fs::path(opt.data_dir) / "cache").string()});
+      // Replicas may start before the database does (a compose file, a pod): wait for it.
+      const auto deadline = Clock::now() + std::chrono::duration<double>(opt.store_wait_seconds);
+      for (int tries = 0;; ++tries) {
+        try {
+          store = jobs::open_postgres_store({opt.database_url, opt.artifact_dir, (fs::path(opt.data_dir) / "cache").string()});
+          break;
+        } catch (const jobs::StoreUnavailable& e) {
+          if (Clock::now() >= deadline) throw InvalidInput(std::string(e.what()) + " (gave up after FACET_STORE_WAIT seconds)");
+          if (tries % 10 == 0) std::fprintf(stderr, "facet: waiting for PostgreSQL: %s\n", e.what());
+          std::this_thread::sleep_for(std::chrono::milliseconds(500));
+        }
+      }
     } else if (opt.store == "sqlite") {
       store = jobs::open_sqlite_store(opt.data_dir);
     } else {
@@ -256,7 +267,13 @@ struct Server::Impl {
 
   // ---------- routes ----------
   void install_routes() {
-    http.Get("/healthz", [this](const httplib::Request&, httplib::Response& res) {
+    // ?live=1: whether this process answers, without asking the store (a liveness probe
+    // must not restart every replica while the database is away).
+    http.Get("/healthz", [this](const httplib::Request& req, httplib::Response& res) {
+      if (query_bool(req, "live", false)) {
+        send_json(res, 200, {{"status", "ok"}, {"version", FACET_VERSION}, {"store_kind", opt.store}, {"replica", opt.queue.replica_id}});
+        return;
+      }
       const bool ok = store->healthy();
       send_json(res, ok ? 200 : 503,
                 {{"status", ok ? "ok" : "degraded"}, {"version", FACET_VERSION}, {"store", ok ? "ok" : "unreachable"},
@@ -609,6 +626,7 @@ ServerOptions options_from_environment() {
   if (auto v = env("FACET_ARTIFACT_DIR")) o.artifact_dir = *v;
   if (auto v = env("FACET_REPLICA_ID")) o.queue.replica_id = *v;
   o.queue.lease_seconds = num("FACET_LEASE_SECONDS", o.queue.lease_seconds);
+  o.store_wait_seconds = num("FACET_STORE_WAIT", o.store_wait_seconds);
   o.workers = static_cast<int>(num("FACET_WORKERS", o.workers));
   o.limits.max_upload_bytes = static_cast<std::size_t>(num("FACET_MAX_UPLOAD_BYTES", double(o.limits.max_upload_bytes)));
   o.limits.max_faces = static_cast<std::size_t>(num("FACET_MAX_FACES", double(o.limits.max_faces)));

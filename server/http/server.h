@@ -18,6 +18,7 @@ struct ServerOptions {
   std::string database_url;      //!< FACET_DATABASE_URL, for postgres
   std::string artifact_dir;      //!< postgres: blobs in this shared directory instead of large objects
   jobs::QueueOptions queue;      //!< replica id, lease
+  double store_wait_seconds = 60;  //!< postgres: how long to wait for the database at start
   int workers = 0;               //!< job worker threads; 0 = number of cores
   int http_threads = 64;         //!< connection threads (event streams hold one each)
   jobs::Limits limits;

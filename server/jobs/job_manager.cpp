@@ -469,10 +469,11 @@ void JobManager::watchdog_loop() {
       }
       heartbeat(live, now);
     }
-    if (limits_.retention_days > 0 && Clock::now() - last_retention > std::chrono::hours(1)) {
+    if (Clock::now() - last_retention > std::chrono::hours(1)) {  // hourly upkeep
       last_retention = Clock::now();
       try {
-        store_.remove_finished_before(iso_time_from_now(-limits_.retention_days * 86400));
+        if (limits_.retention_days > 0) store_.remove_finished_before(iso_time_from_now(-limits_.retention_days * 86400));
+        store_.remove_unused_blobs(3600);
       } catch (const std::exception&) {
       }
     }

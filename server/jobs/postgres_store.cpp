@@ -8,6 +8,7 @@
 #include <poll.h>
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -38,7 +39,8 @@ const char* const kMigrations[] = {
     " seq bigserial);"
     "CREATE INDEX meshes_sha ON meshes (sha256);"
     "CREATE INDEX meshes_created ON meshes (created_at, seq);"
-    "CREATE TABLE blobs (sha256 text PRIMARY KEY, oid oid NOT NULL, bytes bigint NOT NULL);"
+    "CREATE TABLE blobs (sha256 text PRIMARY KEY, oid oid NOT NULL, bytes bigint NOT NULL,"
+    " created timestamptz NOT NULL DEFAULT now());"
     "CREATE TABLE jobs (id text PRIMARY KEY, type text NOT NULL, input_mesh text NOT NULL DEFAULT '', params text NOT NULL,"
     " status text NOT NULL, progress double precision NOT NULL DEFAULT 0, stage text NOT NULL DEFAULT '',"
     " created_at text NOT NULL, started_at text NOT NULL DEFAULT '', finished_at text NOT NULL DEFAULT '',"
@@ -197,6 +199,9 @@ class PostgresStore final : public Store {
     if (!o.artifact_dir.empty()) shared_.emplace(o.artifact_dir, true);
     with([&](Conn& c) { migrate(c); });
     listener_thread_ = std::thread([this] { listen_loop(); });
+    // Changes made from here on reach the listener: wait until LISTEN is in place.
+    std::unique_lock lock(listener_mu_);
+    listening_cv_.wait_for(lock, std::chrono::seconds(10), [&] { return listening_; });
   }
 
   ~PostgresStore() override {
@@ -339,6 +344,21 @@ class PostgresStore final : public Store {
     return n;
   }
 
+  std::size_t remove_unused_blobs(double older_than_seconds) override {
+    if (shared_) return 0;  // a shared directory's files go with their last record
+    return with([&](Conn& c) {
+      Tx tx(c);
+      Result r = c.exec("DELETE FROM blobs b WHERE created < now() - make_interval(secs => $1::float8)"
+                        " AND NOT EXISTS (SELECT 1 FROM meshes m WHERE m.sha256 = b.sha256) RETURNING oid, sha256",
+                        {num(older_than_seconds)});
+      for (int i = 0; i < r.rows(); ++i)
+        if (lo_unlink(c.raw(), static_cast<Oid>(r.integer(i, 0))) < 0) c.fail("lo_unlink");
+      tx.commit();
+      for (int i = 0; i < r.rows(); ++i) cache_.remove(r.text(i, 1));
+      return static_cast<std::size_t>(r.rows());
+    });
+  }
+
   std::uint64_t stored_bytes() override {
     return with([&](Conn& c) {
       return static_cast<std::uint64_t>(
@@ -372,11 +392,19 @@ class PostgresStore final : public Store {
       for (;;) {
         Tx tx(c);
         Result pick = c.exec(
-            "SELECT id, attempts FROM jobs WHERE status = 'queued' OR (status = 'running' AND lease_until < now())"
+            "SELECT id, attempts, cancel_requested FROM jobs WHERE status = 'queued' OR (status = 'running' AND lease_until < now())"
             " ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED");
         if (pick.rows() == 0) return std::nullopt;
         const std::string id = pick.text(0, 0);
         const long long attempts = pick.integer(0, 1);
+        if (pick.text(0, 2) == "t") {  // asked to stop before its holder went: it ends here
+          c.exec("UPDATE jobs SET status = 'cancelled', owner = '', lease_until = NULL, finished_at = $2, version = version + 1,"
+                 " error = 'cancelled' WHERE id = $1",
+                 {id, iso_time_now()});
+          c.notify("changed", id);
+          tx.commit();
+          continue;
+        }
         if (attempts >= max_attempts) {
           c.exec("UPDATE jobs SET status = 'failed', owner = '', lease_until = NULL, finished_at = $2, version = version + 1,"
                  " error = $3 WHERE id = $1",
@@ -590,6 +618,11 @@ class PostgresStore final : public Store {
         try {
           c = connect(url_);
           Conn(c).exec("LISTEN facet");
+          {
+            std::lock_guard lock(listener_mu_);
+            listening_ = true;
+          }
+          listening_cv_.notify_all();
           deliver("", "");
         } catch (const std::exception&) {
           if (c) PQfinish(c);
@@ -623,6 +656,8 @@ class PostgresStore final : public Store {
   std::vector<PGconn*> idle_;
   std::mutex listener_mu_;
   std::function<void(const std::string&, const std::string&)> listener_;
+  bool listening_ = false;  // LISTEN was in place once
+  std::condition_variable listening_cv_;
   std::atomic<bool> stopping_{false};
   std::thread listener_thread_;
 };

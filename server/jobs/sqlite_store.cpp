@@ -154,6 +154,9 @@ class SqliteStore final : public Store {
     return victims.size();
   }
 
+  // One process, which removes a blob with its last record: nothing is left over.
+  std::size_t remove_unused_blobs(double) override { return 0; }
+
   std::uint64_t stored_bytes() override {
     std::lock_guard lock(mu_);
     Statement s(db_, "SELECT COALESCE(SUM(bytes), 0) FROM (SELECT DISTINCT sha256, bytes FROM meshes)");
@@ -185,20 +188,30 @@ class SqliteStore final : public Store {
   }
 
   std::optional<JobRecord> claim_job(const std::string& owner, double lease_seconds, int max_attempts) override {
-    std::vector<std::string> failed;
+    std::vector<std::string> failed;  // ended here instead (cancelled, or out of attempts)
     std::optional<JobRecord> claimed;
     {
       std::lock_guard lock(mu_);
       for (;;) {
         std::string id;
         long long attempts = 0;
+        bool cancel = false;
         {
-          Statement s(db_, "SELECT id, attempts FROM jobs WHERE status = 'queued' OR (status = 'running' AND lease_until < ?)"
+          Statement s(db_, "SELECT id, attempts, cancel_requested FROM jobs WHERE status = 'queued' OR (status = 'running' AND lease_until < ?)"
                            " ORDER BY created_at, rowid LIMIT 1");
           s.bind(1, epoch_now());
           if (!s.step()) break;
           id = s.text(0);
           attempts = s.integer(1);
+          cancel = s.integer(2) != 0;
+        }
+        if (cancel) {  // asked to stop before its holder went: it ends here
+          Statement f(db_, "UPDATE jobs SET status = 'cancelled', owner = '', finished_at = ?, version = version + 1,"
+                           " error = 'cancelled' WHERE id = ?");
+          f.bind(1, iso_time_now()).bind(2, id);
+          f.step();
+          failed.push_back(id);
+          continue;
         }
         if (attempts >= max_attempts) {
           Statement f(db_, "UPDATE jobs SET status = 'failed', owner = '', finished_at = ?, version = version + 1, error = ? WHERE id = ?");

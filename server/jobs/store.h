@@ -91,6 +91,9 @@ class Store {
   virtual std::vector<JobRecord> list_jobs(std::optional<JobStatus> status, const std::string& type, std::size_t limit) = 0;
   //! Removes finished jobs (and their result meshes) that finished before `before` (ISO time).
   virtual std::size_t remove_finished_before(const std::string& before) = 0;
+  //! Removes blobs that no mesh record names and that are older than `older_than_seconds`
+  //! (left by a run whose lease was lost, or an upload that failed after its commit).
+  virtual std::size_t remove_unused_blobs(double older_than_seconds) = 0;
   //! Total bytes of stored blobs.
   virtual std::uint64_t stored_bytes() = 0;
   //! The records and blobs can be reached.

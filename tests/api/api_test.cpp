@@ -17,6 +17,7 @@
 #include <sqlite3.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cctype>
 #include <map>
@@ -154,12 +155,180 @@ const std::string& big_mesh() {  // 1.3 M triangles as binary PLY: a job on it r
   return bytes;
 }
 
+// ---------- the store's queue contract, on SQLite (and on PostgreSQL with the database) ----------
+
+std::unique_ptr<jobs::Store> open_test_store(const std::string& name, std::string* database = nullptr) {
+  const std::string dir = fresh_dir(name);
+  if (!test_database_url()) return jobs::open_sqlite_store(dir);
+  const std::string url = fresh_database(name);
+  if (database) *database = url;
+  return jobs::open_postgres_store({url, "", dir + "/cache"});
+}
+
+jobs::JobRecord queued_job(const std::string& id) {
+  jobs::JobRecord j;
+  j.id = id;
+  j.type = "analyze";
+  j.params = json::object();
+  j.created_at = jobs::iso_time_now();
+  j.version = 1;
+  return j;
+}
+
+TEST(Store, ClaimsLeasesAndFinishesExactlyOnce) {
+  auto store = open_test_store("store-queue");
+  std::mutex mu;
+  std::vector<std::string> heard;
+  store->on_change([&](const std::string& kind, const std::string& id) {
+    std::lock_guard lock(mu);
+    heard.push_back(kind + ":" + id);
+  });
+  ASSERT_TRUE(store->enqueue_job(queued_job("j-1"), 10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_TRUE(store->enqueue_job(queued_job("j-2"), 10));
+  EXPECT_FALSE(store->enqueue_job(queued_job("j-3"), 2)) << "the queue holds its limit";
+  EXPECT_EQ(store->queued_jobs(), 2u);
+
+  // Oldest first, one claimant each.
+  auto a = store->claim_job("A", 30, 3);
+  auto b = store->claim_job("B", 30, 3);
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(a->id, "j-1");
+  EXPECT_EQ(b->id, "j-2");
+  EXPECT_EQ(a->status, jobs::JobStatus::Running);
+  EXPECT_EQ(a->owner, "A");
+  EXPECT_EQ(a->attempt, 1);
+  EXPECT_FALSE(store->claim_job("C", 30, 3));
+
+  // Only the holder renews and finishes; the end and the result mesh go in together.
+  jobs::JobRecord wrong = *a;
+  wrong.owner = "C";
+  EXPECT_EQ(store->renew_job(wrong, 30), jobs::Store::Lease::Lost);
+  a->progress = 0.5;
+  a->version += 1;
+  EXPECT_EQ(store->renew_job(*a, 30), jobs::Store::Lease::Held);
+  EXPECT_EQ(store->get_job("j-1")->progress, 0.5);
+  jobs::MeshRecord m;
+  m.id = "m-1";
+  m.format = "glb";
+  m.sha256 = "00";
+  m.source_job = "j-1";
+  m.created_at = jobs::iso_time_now();
+  jobs::JobRecord end = *a;
+  end.status = jobs::JobStatus::Succeeded;
+  end.result_mesh = "m-1";
+  end.version += 1;
+  EXPECT_TRUE(store->finish_job(end, m));
+  EXPECT_FALSE(store->finish_job(end, m)) << "a second end is refused";
+  EXPECT_EQ(store->get_job("j-1")->status, jobs::JobStatus::Succeeded);
+  EXPECT_TRUE(store->get_mesh("m-1").has_value());
+
+  // Cancelling: a running job is asked (its holder hears "cancel" and sees it on renewal).
+  EXPECT_EQ(store->cancel_job("j-2"), jobs::Store::Cancel::Requested);
+  EXPECT_EQ(store->renew_job(*b, 30), jobs::Store::Lease::CancelRequested);
+  EXPECT_EQ(store->cancel_job("j-1"), jobs::Store::Cancel::Finished);
+  EXPECT_EQ(store->cancel_job("nope"), jobs::Store::Cancel::Unknown);
+  ASSERT_TRUE(store->enqueue_job(queued_job("j-4"), 10));
+  EXPECT_EQ(store->cancel_job("j-4"), jobs::Store::Cancel::Cancelled);
+  EXPECT_EQ(store->get_job("j-4")->status, jobs::JobStatus::Cancelled);
+  EXPECT_FALSE(store->claim_job("C", 30, 3)) << "a cancelled job is not claimed";
+
+  // A lease that runs out: another claimant takes the job, and the first one's end is refused.
+  ASSERT_TRUE(store->enqueue_job(queued_job("j-5"), 10));
+  auto first = store->claim_job("A", 0.2, 3);
+  ASSERT_TRUE(first);
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  auto second = store->claim_job("B", 30, 3);
+  ASSERT_TRUE(second);
+  EXPECT_EQ(second->id, "j-5");
+  EXPECT_EQ(second->attempt, 2);
+  jobs::JobRecord late = *first;
+  late.status = jobs::JobStatus::Succeeded;
+  EXPECT_FALSE(store->finish_job(late, std::nullopt));
+  EXPECT_EQ(store->renew_job(*first, 30), jobs::Store::Lease::Lost);
+
+  // Requeued at shutdown: the attempt does not count; released after a crash: it does.
+  jobs::JobRecord back = *second;
+  back.status = jobs::JobStatus::Queued;
+  EXPECT_TRUE(store->finish_job(back, std::nullopt));
+  auto third = store->claim_job("B", 30, 3);
+  ASSERT_TRUE(third);
+  EXPECT_EQ(third->attempt, 2);
+  EXPECT_EQ(store->release_jobs("B"), 2u);  // j-2 and j-5, back in the queue
+  // j-2's cancel was asked for before its holder went: it ends cancelled instead of running.
+  auto fourth = store->claim_job("C", 0.1, 3);
+  ASSERT_TRUE(fourth);
+  EXPECT_EQ(fourth->id, "j-5");
+  EXPECT_EQ(fourth->attempt, 3);
+  EXPECT_EQ(store->get_job("j-2")->status, jobs::JobStatus::Cancelled);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // j-5 was claimed three times and its holders kept disappearing: it fails.
+  EXPECT_FALSE(store->claim_job("D", 30, 3));
+  const auto failed = store->get_job("j-5");
+  EXPECT_EQ(failed->status, jobs::JobStatus::Failed);
+  EXPECT_NE(failed->error.find("3 times"), std::string::npos) << failed->error;
+
+  std::this_thread::sleep_for(std::chrono::milliseconds(test_database_url() ? 300 : 0));  // NOTIFY arrives
+  store->on_change(nullptr);
+  std::lock_guard lock(mu);
+  std::string all;
+  for (const auto& h : heard) all += h + " ";
+  auto heard_one = [&](const std::string& x) { return std::find(heard.begin(), heard.end(), x) != heard.end(); };
+  EXPECT_TRUE(heard_one("queued:j-1")) << all;
+  EXPECT_TRUE(heard_one("cancel:j-2")) << all;
+  EXPECT_TRUE(heard_one("changed:j-1")) << all;
+}
+
+TEST(Store, BlobsRoundTripAndUnusedOnesAreRemoved) {
+  std::string database;
+  auto store = open_test_store("store-blobs", &database);
+  auto put = [&](const std::string& bytes) {
+    const std::string tmp = store->temp_path();
+    std::ofstream(tmp, std::ios::binary) << bytes;
+    jobs::Sha256 sha;
+    sha.update(bytes.data(), bytes.size());
+    return store->commit_blob(tmp, sha.hex());
+  };
+  const std::string big(3 << 20, 'x');  // over one 1 MiB piece
+  const std::string used = put(big), unused = put("left over");
+  EXPECT_EQ(put(big), used) << "the same bytes, the same blob";
+  jobs::MeshRecord m;
+  m.id = "m-1";
+  m.format = "obj";
+  m.sha256 = used;
+  m.bytes = big.size();
+  m.created_at = jobs::iso_time_now();
+  store->put_mesh(m);
+  EXPECT_EQ(io::read_file(store->local_blob(used)), big);
+  if (test_database_url()) {
+    // A replica with an empty cache reads the large object.
+    auto other = jobs::open_postgres_store({database, "", fresh_dir("store-blobs-2") + "/cache"});
+    EXPECT_EQ(io::read_file(other->local_blob(used)), big);
+    EXPECT_EQ(store->remove_unused_blobs(3600), 0u) << "too young";
+    std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+    EXPECT_EQ(store->remove_unused_blobs(1), 1u);
+    EXPECT_THROW(other->local_blob(unused), std::runtime_error);
+    EXPECT_EQ(io::read_file(other->local_blob(used)), big);
+  }
+  EXPECT_TRUE(store->delete_mesh("m-1"));
+  if (!test_database_url()) {
+    EXPECT_FALSE(fs::exists(store->local_blob(used))) << "the last record took its blob along";
+  }
+}
+
 TEST(Api, HealthJobTypesAndContract) {
   TestServer s("health");
   auto h = s.client->Get("/healthz");
   ASSERT_TRUE(h);
   EXPECT_EQ(h->status, 200);
   EXPECT_EQ(body(h)["status"], "ok");
+  EXPECT_EQ(body(h)["store"], "ok");
+  EXPECT_EQ(body(h)["store_kind"], test_database_url() ? "postgres" : "sqlite");
+  EXPECT_FALSE(body(h)["replica"].get<std::string>().empty());
+  auto live = s.client->Get("/healthz?live=1");
+  ASSERT_TRUE(live);
+  EXPECT_EQ(live->status, 200);
+  EXPECT_FALSE(body(live).contains("store"));  // not asked
   auto t = s.client->Get("/v1/job-types");
   ASSERT_EQ(t->status, 200);
   std::set<std::string> names;

@@ -34,7 +34,7 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-constexpr int kPgPort = 55434;
+constexpr int kPgPort = 25434;  // below the ephemeral range (32768–60999), where a client socket could hold it
 constexpr int kReplicas = 3;
 constexpr double kLeaseSeconds = 2;
 
@@ -139,12 +139,13 @@ class Cluster : public ::testing::Test {
     fs::remove_all(dir());
     fs::create_directories(dir());
     ASSERT_EQ(sh(pg_script() + " start " + (dir() / "pg").string() + " " + std::to_string(kPgPort)), 0) << "PostgreSQL did not start";
-    ASSERT_EQ(sh("psql -q '" + std::string("host=127.0.0.1 port=") + std::to_string(kPgPort) +
-                 " user=facet dbname=postgres' -c 'CREATE DATABASE cluster' >/dev/null"),
-              0);
+    std::string create = "psql -q 'host=127.0.0.1 user=facet dbname=postgres port=";
+    create += std::to_string(kPgPort);
+    create += "' -c 'CREATE DATABASE cluster' >/dev/null";
+    ASSERT_EQ(sh(create), 0);
     replicas_.resize(kReplicas);
     for (int i = 0; i < kReplicas; ++i) {
-      replicas_[i].id = "r" + std::to_string(i);
+      replicas_[i].id = std::string("r").append(std::to_string(i));
       replicas_[i].port = free_port();
     }
     // All three at once on a new database: the migrations run once, under the advisory lock.
@@ -401,6 +402,9 @@ TEST_F(Cluster, PostgresRestartedMidRunMakesJobsWaitAndResume) {
   ASSERT_TRUE(h);
   EXPECT_EQ(h->status, 503);
   EXPECT_EQ(json::parse(h->body)["store"], "unreachable");
+  auto live = replicas_[0].client()->Get("/healthz?live=1");  // alive all the same: no restart
+  ASSERT_TRUE(live);
+  EXPECT_EQ(live->status, 200);
   std::this_thread::sleep_for(std::chrono::seconds(3));  // past the lease
   ASSERT_EQ(sh(pg_script() + " start " + pg + " " + std::to_string(kPgPort)), 0);
   for (const auto& id : ids) {
