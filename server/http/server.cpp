@@ -574,8 +574,11 @@ struct Server::Impl {
       out += "facet_job_duration_seconds_sum{type=\"" + type + "\"} " + std::to_string(c.duration_sum.at(type)) + "\n";
       out += "facet_job_duration_seconds_count{type=\"" + type + "\"} " + std::to_string(buckets.back()) + "\n";
     }
-    out += "# HELP facet_stored_bytes Bytes of stored mesh files.\n# TYPE facet_stored_bytes gauge\nfacet_stored_bytes " +
-           std::to_string(store->stored_bytes()) + "\n";
+    try {  // (absent while the store is away: the rest still tells)
+      out += "# HELP facet_stored_bytes Bytes of stored mesh files.\n# TYPE facet_stored_bytes gauge\nfacet_stored_bytes " +
+             std::to_string(store->stored_bytes()) + "\n";
+    } catch (const jobs::StoreUnavailable&) {
+    }
     return out;
   }
 };

@@ -405,6 +405,10 @@ TEST_F(Cluster, PostgresRestartedMidRunMakesJobsWaitAndResume) {
   auto live = replicas_[0].client()->Get("/healthz?live=1");  // alive all the same: no restart
   ASSERT_TRUE(live);
   EXPECT_EQ(live->status, 200);
+  auto metrics = replicas_[0].client()->Get("/metrics");
+  ASSERT_TRUE(metrics);
+  EXPECT_EQ(metrics->status, 200);
+  EXPECT_NE(metrics->body.find("facet_replica_info{replica=\"r0\",store=\"postgres\"} 1"), std::string::npos) << metrics->body;
   std::this_thread::sleep_for(std::chrono::seconds(3));  // past the lease
   ASSERT_EQ(sh(pg_script() + " start " + pg + " " + std::to_string(kPgPort)), 0);
   for (const auto& id : ids) {
