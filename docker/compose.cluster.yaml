@@ -13,6 +13,7 @@ x-facet: &facet
   depends_on: [postgres]
   restart: unless-stopped
   stop_grace_period: 15s
+  networks: [cluster]
 
 x-facet-env: &facet-env
   FACET_STORE: postgres
@@ -31,6 +32,7 @@ services:
       POSTGRES_PASSWORD: ${FACET_DB_PASSWORD:-facet-trial}
     volumes:
       - facet-pg:/var/lib/postgresql/data
+    networks: [cluster]
     restart: unless-stopped
 
   facet-1:
@@ -60,7 +62,11 @@ services:
     depends_on: [facet-1, facet-2, facet-3]
     ports:
       - "127.0.0.1:${FACET_CLUSTER_PORT:-8080}:8080"
+    networks: [cluster]
     restart: unless-stopped
+
+networks:
+  cluster: {}
 
 volumes:
   facet-pg:

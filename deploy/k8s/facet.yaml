@@ -38,7 +38,7 @@ spec:
             periodSeconds: 5
             failureThreshold: 2
           livenessProbe:
-            httpGet: {path: /healthz?live=1, port: http}
+            httpGet: {path: "/healthz?live=1", port: http}
             initialDelaySeconds: 10
             periodSeconds: 10
             failureThreshold: 3

@@ -7,6 +7,7 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/* /var/log/apt /var/log/dpkg.log \
  && ln -sf /dev/stderr /var/log/nginx/error.log
 COPY docker/nginx/nginx.conf /etc/nginx/nginx.conf
+COPY docker/nginx/entrypoint.sh /usr/local/bin/facet-nginx
 EXPOSE 8080
 STOPSIGNAL SIGQUIT
-ENTRYPOINT ["nginx", "-g", "daemon off;"]
+ENTRYPOINT ["/usr/local/bin/facet-nginx"]
