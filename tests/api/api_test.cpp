@@ -3,7 +3,7 @@
 // FACET_TEST_DATABASE_URL (a libpq connection string to a scratch PostgreSQL, as ctest's
 // api_tests_postgres gives), every server runs on the PostgreSQL store instead, each test
 // in a database of its own: the same tests pass against both stores.
-#include "tests/test_meshes.h"  // Eigen before <httplib.h> (whose <resolv.h> defines _res)
+#include "tests/server_test_util.h"  // Eigen before <httplib.h> (whose <resolv.h> defines _res)
 
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -35,7 +35,9 @@ namespace {
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
+using testing::big_mesh;
 using testing::data_path;
+using testing::free_port;
 using Clock = std::chrono::steady_clock;
 
 std::string fresh_dir(const std::string& name) {
@@ -52,11 +54,15 @@ const char* test_database_url() {
   return v && *v ? v : nullptr;
 }
 
-// A new, empty database on the test server; its connection string.
-std::string fresh_database(const std::string& name) {
+std::string database_name(const std::string& name) {
   std::string db = "t_";
   for (char ch : name) db += std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
-  db += "_" + std::to_string(::getpid());
+  return db + "_" + std::to_string(::getpid());
+}
+
+// A new, empty database on the test server; its connection string.
+std::string fresh_database(const std::string& name) {
+  const std::string db = database_name(name);
   PGconn* c = PQconnectdb(test_database_url());
   EXPECT_EQ(PQstatus(c), CONNECTION_OK) << PQerrorMessage(c);
   for (const std::string& sql : {"DROP DATABASE IF EXISTS " + db + " WITH (FORCE)", "CREATE DATABASE " + db}) {
@@ -148,11 +154,6 @@ void wait_running(httplib::Client& c, const std::string& id) {
     if (body(c.Get(("/v1/jobs/" + id).c_str()))["status"] == "running") return;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-}
-
-const std::string& big_mesh() {  // 1.3 M triangles as binary PLY: a job on it runs a second or more
-  static const std::string bytes = io::write_mesh(testing::icosphere(8), io::Format::Ply);
-  return bytes;
 }
 
 // ---------- the store's queue contract, on SQLite (and on PostgreSQL with the database) ----------
@@ -309,6 +310,27 @@ TEST(Store, BlobsRoundTripAndUnusedOnesAreRemoved) {
     EXPECT_EQ(store->remove_unused_blobs(1), 1u);
     EXPECT_THROW(other->local_blob(unused), std::runtime_error);
     EXPECT_EQ(io::read_file(other->local_blob(used)), big);
+  }
+  if (test_database_url()) {
+    // Blobs in a directory every replica mounts (FACET_ARTIFACT_DIR): one writes, another reads
+    // the same file; the last record takes it along.
+    const std::string shared = fresh_dir("store-shared");
+    auto one = jobs::open_postgres_store({fresh_database("store-shared"), shared, fresh_dir("store-shared-1") + "/cache"});
+    const std::string tmp = one->temp_path();
+    EXPECT_EQ(tmp.rfind(shared, 0), 0u) << "temporaries on the shared file system, for an atomic rename";
+    std::ofstream(tmp, std::ios::binary) << "shared bytes";
+    jobs::Sha256 sha;
+    sha.update("shared bytes", 12);
+    const std::string hash = one->commit_blob(tmp, sha.hex());
+    jobs::MeshRecord r = m;
+    r.id = "m-shared";
+    r.sha256 = hash;
+    one->put_mesh(r);
+    auto two = jobs::open_postgres_store({std::string(test_database_url()) + " dbname=" + database_name("store-shared"), shared,
+                                          fresh_dir("store-shared-2") + "/cache"});
+    EXPECT_EQ(io::read_file(two->local_blob(hash)), "shared bytes");
+    EXPECT_TRUE(two->delete_mesh("m-shared"));
+    EXPECT_FALSE(fs::exists(one->local_blob(hash)));
   }
   EXPECT_TRUE(store->delete_mesh("m-1"));
   if (!test_database_url()) {
@@ -817,18 +839,6 @@ TEST(Api, TwoHundredJobsFromSixteenThreads) {
 
 // ---------- as a child process: SIGKILL and SIGTERM ----------
 
-int free_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = 0;
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
 
 // On PostgreSQL the child keeps its replica id across restarts, so it takes its own jobs back.
 pid_t start_child(const std::string& data, int port, const std::vector<std::string>& extra = {}) {

@@ -3,7 +3,7 @@
 // postgres` replicas on loopback, and Debian's nginx in front of them. Jobs cross replicas,
 // 300 jobs finish exactly once, a replica killed mid-job has its job finished by another and
 // rejoins, and PostgreSQL restarted mid-run makes jobs wait and resume.
-#include "tests/test_meshes.h"  // Eigen before <httplib.h> (whose <resolv.h> defines _res)
+#include "tests/server_test_util.h"  // Eigen before <httplib.h> (whose <resolv.h> defines _res)
 
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -33,22 +33,13 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
+using testing::big_mesh;
+using testing::free_port;
 
 constexpr int kPgPort = 25434;  // below the ephemeral range (32768–60999), where a client socket could hold it
 constexpr int kReplicas = 3;
 constexpr double kLeaseSeconds = 2;
 
-int free_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
 
 int sh(const std::string& cmd) { return std::system(cmd.c_str()); }
 
@@ -245,10 +236,6 @@ class Cluster : public ::testing::Test {
     throw std::runtime_error("no replica " + id);
   }
 
-  static const std::string& big_mesh() {  // 1.3 M triangles: a job on it runs a second or more
-    static const std::string bytes = io::write_mesh(testing::icosphere(8), io::Format::Ply);
-    return bytes;
-  }
 
   static std::vector<Replica> replicas_;
   static int balancer_port_;
