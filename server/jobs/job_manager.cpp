@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <utility>
 
 #include "core/io/mesh_io.h"
 
@@ -229,6 +230,7 @@ Mesh JobManager::load_mesh(const MeshRecord& record) {
 
 void JobManager::worker_loop() {
   std::uint64_t seen = 0;
+  bool store_away = false;  // said once, not at every poll
   for (;;) {
     {
       std::unique_lock lock(mu_);
@@ -241,9 +243,10 @@ void JobManager::worker_loop() {
     try {
       job = store_.claim_job(queue_.replica_id, queue_.lease_seconds, queue_.max_attempts);
     } catch (const std::exception& e) {  // the store is away: look again at the next poll
-      std::fprintf(stderr, "facet: cannot claim a job: %s\n", e.what());
+      if (!std::exchange(store_away, true)) std::fprintf(stderr, "facet: cannot claim a job: %s\n", e.what());
       continue;
     }
+    store_away = false;
     if (!job) continue;
     auto live = std::make_shared<Live>();
     live->rec = *job;
@@ -324,7 +327,8 @@ void JobManager::run(const std::shared_ptr<Live>& live) {
       MeshRecord m;
       m.id = random_id("m-");
       m.format = "glb";
-      m.sha256 = waiting_for_store(*live, [&] { return store_.commit_blob(tmp, sha.hex()); });
+      const std::string digest = sha.hex();  // (finishes the digest: once)
+      m.sha256 = waiting_for_store(*live, [&] { return store_.commit_blob(tmp, digest); });
       m.bytes = bytes.size();
       m.stats = mesh_stats(*result.mesh);
       m.created_at = iso_time_now();
