@@ -123,7 +123,8 @@ class Store {
   virtual std::size_t queued_jobs() = 0;
   //! `listener(kind, id)` runs when a job changes, from any replica: kind "queued" (a job to
   //! claim), "changed" (its record), "cancel" (asked to stop); kind "" means anything may have
-  //! changed (the store reconnected). It runs on a store thread and must not call the store.
+  //! changed (the store reconnected). It runs on the store's listening thread or on the
+  //! caller's, under the store's listener lock: it must not call the store.
   virtual void on_change(std::function<void(const std::string& kind, const std::string& id)> listener) = 0;
 };
 
