@@ -842,7 +842,7 @@ TEST(Api, TwoHundredJobsFromSixteenThreads) {
 
 // On PostgreSQL the child keeps its replica id across restarts, so it takes its own jobs back.
 pid_t start_child(const std::string& data, int port, const std::vector<std::string>& extra = {}) {
-  std::vector<std::string> args = {FACET_EXE, "serve", "--port", std::to_string(port), "--data", data, "--workers", "1", "--quiet-log"};
+  std::vector<std::string> args = {"--port", std::to_string(port), "--data", data, "--workers", "1", "--quiet-log"};
   if (test_database_url()) {
     static std::map<std::string, std::string> databases;  // one per data directory
     std::string& url = databases[data];
@@ -850,29 +850,9 @@ pid_t start_child(const std::string& data, int port, const std::vector<std::stri
     args.insert(args.end(), {"--store", "postgres", "--database-url", url, "--replica-id", "child"});
   }
   args.insert(args.end(), extra.begin(), extra.end());
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const int null = ::open("/dev/null", O_WRONLY);
-    dup2(null, 2);
-    execv(FACET_EXE, argv.data());
-    _exit(127);
-  }
-  httplib::Client c("127.0.0.1", port);
-  c.set_connection_timeout(1);
-  for (int i = 0; i < 1000; ++i) {
-    int status = 0;
-    if (::waitpid(pid, &status, WNOHANG) == pid) {
-      ADD_FAILURE() << "the server exited at start with status " << status;
-      return -1;
-    }
-    auto h = c.Get("/healthz");
-    if (h && h->status == 200) return pid;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ADD_FAILURE() << "server did not start";
+  std::string error;
+  const pid_t pid = testing::start_facet_serve(args, "/dev/null", port, 10, error);
+  if (!error.empty()) ADD_FAILURE() << error;
   return pid;
 }
 

@@ -82,32 +82,12 @@ struct Replica {
 
   void start() {
     const std::string data = (dir() / id).string();
-    std::vector<std::string> args = {FACET_EXE, "serve", "--port", std::to_string(port), "--data", data, "--workers", "2",
-                                     "--store", "postgres", "--database-url", database_url(), "--replica-id", id,
-                                     "--lease-seconds", std::to_string(kLeaseSeconds), "--grace", "0", "--quiet-log"};
-    pid = fork();
-    if (pid == 0) {
-      std::vector<char*> argv;
-      for (auto& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      const int log = ::open((dir() / (id + ".log")).c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-      dup2(log, 2);
-      execv(FACET_EXE, argv.data());
-      _exit(127);
-    }
-    httplib::Client c("127.0.0.1", port);
-    c.set_connection_timeout(1);
-    for (int i = 0; i < 600; ++i) {
-      if (::waitpid(pid, nullptr, WNOHANG) == pid) {
-        ADD_FAILURE() << "replica " << id << " exited at start (see " << (dir() / (id + ".log")) << ")";
-        pid = -1;
-        return;
-      }
-      auto h = c.Get("/healthz");
-      if (h && h->status == 200) return;
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    ADD_FAILURE() << "replica " << id << " did not start";
+    const std::vector<std::string> args = {"--port", std::to_string(port), "--data", data, "--workers", "2", "--store", "postgres",
+                                           "--database-url", database_url(), "--replica-id", id, "--lease-seconds",
+                                           std::to_string(kLeaseSeconds), "--grace", "0", "--quiet-log"};
+    std::string error;
+    pid = testing::start_facet_serve(args, (dir() / (id + ".log")).string(), port, 30, error);
+    if (!error.empty()) ADD_FAILURE() << "replica " << id << ": " << error;
   }
   void kill(int sig) {
     if (pid <= 0) return;
