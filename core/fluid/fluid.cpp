@@ -28,8 +28,6 @@ implicit::Grid centre_grid(const BoundingBox& domain, int resolution) {
   return g;
 }
 
-// A face's neighbours along one axis in the face grid: the extrapolation's stencil.
-constexpr int kDirs[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
 
 }  // namespace
 
@@ -46,6 +44,7 @@ Simulation::Simulation(const Settings& settings, const implicit::Node& water, co
     : settings_(settings),
       n_(grid_cells(settings.domain, settings.resolution)),
       h_(spacing_of(settings.domain, settings.resolution)),
+      inv_h_(1 / h_),
       origin_(settings.domain.min),
       phi_(centre_grid(settings.domain, settings.resolution), settings.band) {
   for (int d = 0; d < 3; ++d)
@@ -103,22 +102,30 @@ Simulation::Simulation(const Settings& settings, const implicit::Node& water, co
   };
   phi_.set_from(WaterOutsideSolids(water, solids), progress);
   classify();
+  extrapolated_lo_ = n_;  // nothing extrapolated yet: every face is at rest
+  extrapolated_hi_ = {-1, -1, -1};
   initial_volume_ = volume();
   if (initial_volume_ <= 0) throw InvalidInput("there is no water inside the domain (outside the solids)");
 }
 
 // ---------------------------------------------------------------- sampling
 
-double Simulation::interpolate(int axis, const Vec3d& p) const {
+namespace {
+// Per grid axis, the trilinear stencil's lower sample and weight for a coordinate `x` (in
+// samples) over `n` samples, clamped to the grid.
+struct Tap {
+  int c;
+  double t;
+};
+inline Tap tap(double x, int n) {
+  x = std::clamp(x, 0.0, double(n - 1));
+  const int c = std::min(int(x), n - 2);
+  return {c, x - c};
+}
+}  // namespace
+
+double Simulation::trilinear(int axis, const int c[3], const double t[3]) const {
   const auto& d = fdims_[axis];
-  const Vec3d g = (p - origin_) / h_;
-  int c[3];
-  double t[3];
-  for (int e = 0; e < 3; ++e) {
-    const double x = std::clamp(g[e] - (e == axis ? 0.0 : 0.5), 0.0, double(d[e] - 1));
-    c[e] = std::min(int(x), d[e] - 2);
-    t[e] = x - c[e];
-  }
   const std::vector<double>& u = u_[axis];
   const std::size_t sx = 1, sy = std::size_t(d[0]), sz = std::size_t(d[0]) * d[1];
   const std::size_t b = face_index(axis, c[0], c[1], c[2]);
@@ -130,7 +137,41 @@ double Simulation::interpolate(int axis, const Vec3d& p) const {
   return y0 + t[2] * (y1 - y0);
 }
 
-Vec3d Simulation::velocity(const Vec3d& p) const { return {interpolate(0, p), interpolate(1, p), interpolate(2, p)}; }
+double Simulation::interpolate(int axis, const Vec3d& p) const {
+  const auto& d = fdims_[axis];
+  const Vec3d g = (p - origin_) * inv_h_;
+  int c[3];
+  double t[3];
+  for (int e = 0; e < 3; ++e) {
+    const Tap s = tap(g[e] - (e == axis ? 0.0 : 0.5), d[e]);
+    c[e] = s.c;
+    t[e] = s.t;
+  }
+  return trilinear(axis, c, t);
+}
+
+Vec3d Simulation::velocity(const Vec3d& p) const {
+  // The three staggered components share their stencils: along each axis, a component
+  // samples either the faces (its own axis) or the cell centres (the others).
+  const Vec3d g = (p - origin_) * inv_h_;
+  Tap at_face[3], at_centre[3];
+  for (int e = 0; e < 3; ++e) {
+    at_face[e] = tap(g[e], n_[e] + 1);
+    at_centre[e] = tap(g[e] - 0.5, n_[e]);
+  }
+  Vec3d v;
+  for (int a = 0; a < 3; ++a) {
+    int c[3];
+    double t[3];
+    for (int e = 0; e < 3; ++e) {
+      const Tap& s = e == a ? at_face[e] : at_centre[e];
+      c[e] = s.c;
+      t[e] = s.t;
+    }
+    v[a] = trilinear(a, c, t);
+  }
+  return v;
+}
 
 Vec3d Simulation::face_velocity(int a, int i, int j, int k) const {
   // Its own component, and each other one as the mean of the four faces around (exactly what
@@ -226,23 +267,21 @@ double Simulation::stable_dt() const {
 
 void Simulation::classify() {
   const long nk = n_[2];
-#pragma omp parallel for schedule(static)
+  int lo0 = n_[0], lo1 = n_[1], lo2 = n_[2], hi0 = -1, hi1 = -1, hi2 = -1;
+#pragma omp parallel for schedule(static) reduction(min : lo0, lo1, lo2) reduction(max : hi0, hi1, hi2)
   for (long k = 0; k < nk; ++k)
     for (int j = 0; j < n_[1]; ++j)
       for (int i = 0; i < n_[0]; ++i) {
         std::uint8_t& t = type_[cell(i, j, int(k))];
-        if (t != kSolid) t = phi_.at(i, j, int(k)) < 0 ? kFluid : kAir;
+        if (t == kSolid) continue;
+        t = phi_.at(i, j, int(k)) < 0 ? kFluid : kAir;
+        if (t == kFluid) {
+          lo0 = std::min(lo0, i), lo1 = std::min(lo1, j), lo2 = std::min(lo2, int(k));
+          hi0 = std::max(hi0, i), hi1 = std::max(hi1, j), hi2 = std::max(hi2, int(k));
+        }
       }
-}
-
-void Simulation::enforce_walls() {
-  for (int a = 0; a < 3; ++a) {
-    std::vector<double>& u = u_[a];
-    const std::vector<std::uint8_t>& w = wall_[a];
-#pragma omp parallel for schedule(static)
-    for (long f = 0; f < long(u.size()); ++f)
-      if (w[std::size_t(f)]) u[std::size_t(f)] = 0;
-  }
+  fluid_lo_ = {lo0, lo1, lo2};
+  fluid_hi_ = {hi0, hi1, hi2};
 }
 
 bool Simulation::fluid_face(int a, int i, int j, int k) const {
@@ -254,23 +293,31 @@ bool Simulation::fluid_face(int a, int i, int j, int k) const {
 
 void Simulation::advect_velocity(double dt) {
   // Only the faces of fluid cells: the projection reads and writes those alone, and the
-  // extrapolation after it gives every other face its value again.
+  // extrapolation after it gives every other face its value again. Gravity (forward Euler)
+  // is added to the same faces, and faces that carry no flow are set to rest.
+  const Vec3d g = settings_.gravity * dt;
   for (int a = 0; a < 3; ++a) {
     const auto d = fdims_[a];
+    const std::vector<std::uint8_t>& wall = wall_[a];
     spare_[a].resize(u_[a].size());
     const long nk = d[2];
 #pragma omp parallel for schedule(dynamic, 1)
     for (long k = 0; k < nk; ++k)
       for (int j = 0; j < d[1]; ++j)
         for (int i = 0; i < d[0]; ++i) {
+          const std::size_t f = face_index(a, i, j, int(k));
           if (!fluid_face(a, i, j, int(k))) {
-            spare_[a][face_index(a, i, j, int(k))] = u_[a][face_index(a, i, j, int(k))];
+            spare_[a][f] = u_[a][f];
+            continue;
+          }
+          if (wall[f]) {
+            spare_[a][f] = 0;
             continue;
           }
           Vec3d x = origin_ + h_ * Vec3d(i + 0.5, j + 0.5, double(k) + 0.5);
           x[a] -= 0.5 * h_;
           const Vec3d mid = x - 0.5 * dt * face_velocity(a, i, j, int(k));
-          spare_[a][face_index(a, i, j, int(k))] = interpolate(a, x - dt * velocity(mid));
+          spare_[a][f] = interpolate(a, x - dt * velocity(mid)) + g[a];
         }
   }
   std::swap(u_, spare_);
@@ -280,8 +327,12 @@ void Simulation::project(double dt, const Progress& progress) {
   // Fluid cells in lexicographic order (the order MIC(0) factors in), with their fluid
   // neighbours (−x, +x, −y, +y, −z, +z; −1 where not fluid) and diagonals.
   // (Counted per slab of k, then numbered in parallel from each slab's offset.)
-  std::vector<std::int32_t> index(type_.size(), -1);
-  std::vector<std::int32_t> slab(std::size_t(n_[2]) + 1, 0);
+  // (The buffers are members, kept from step to step: allocating them afresh cost more in
+  // page faults than some of the work done in them.)
+  std::vector<std::int32_t>& index = scratch_.index;
+  std::vector<std::int32_t>& slab = scratch_.slab;
+  index.assign(type_.size(), -1);
+  slab.assign(std::size_t(n_[2]) + 1, 0);
   const long nz = n_[2];
 #pragma omp parallel for schedule(static)
   for (long k = 0; k < nz; ++k) {
@@ -291,7 +342,8 @@ void Simulation::project(double dt, const Progress& progress) {
     slab[std::size_t(k) + 1] = c;
   }
   for (long k = 0; k < nz; ++k) slab[std::size_t(k) + 1] += slab[std::size_t(k)];
-  std::vector<std::array<int, 3>> cells(std::size_t(slab.back()));
+  std::vector<std::array<int, 3>>& cells = scratch_.cells;
+  cells.resize(std::size_t(slab.back()));
 #pragma omp parallel for schedule(static)
   for (long k = 0; k < nz; ++k) {
     std::int32_t q = slab[std::size_t(k)];
@@ -305,8 +357,11 @@ void Simulation::project(double dt, const Progress& progress) {
   const long m = long(cells.size());
   projection_ = {};
   if (m == 0) return;
-  std::vector<std::array<std::int32_t, 6>> nbr(cells.size());
-  std::vector<double> diag(cells.size()), b(cells.size());
+  std::vector<std::array<std::int32_t, 6>>& nbr = scratch_.nbr;
+  std::vector<double>&diag = scratch_.diag, &b = scratch_.b;
+  nbr.resize(cells.size());
+  diag.resize(cells.size());
+  b.resize(cells.size());
   // Per face of a fluid cell towards air: 1/θ, the ghost-fluid weight (p = 0 at θ·h).
   auto ghost = [&](int i, int j, int k, int ni, int nj, int nk) {
     const double in = phi_.at(i, j, k), out = phi_.at(ni, nj, nk);
@@ -348,7 +403,8 @@ void Simulation::project(double dt, const Progress& progress) {
     mg_.reset(n_, type_, grid_diag_);  // kAir, kFluid, kSolid are its Dirichlet, unknown, Neumann
   }
   // MIC(0) (Bridson's tuning: τ = 0.97, σ = 0.25). The couplings are −1 between fluid cells.
-  std::vector<double> precon(multigrid ? 0 : cells.size());
+  std::vector<double>& precon = scratch_.precon;
+  precon.resize(multigrid ? 0 : cells.size());
   constexpr double tau = 0.97, sigma = 0.25;
   for (long q = 0; q < m && !multigrid; ++q) {
     const auto& nb = nbr[std::size_t(q)];
@@ -419,7 +475,12 @@ void Simulation::project(double dt, const Progress& progress) {
   };
   // Preconditioned conjugate gradients, from the last step's pressure (scaled to this step's
   // Δt; cells that just filled start at 0): the field changes little from step to step.
-  std::vector<double> p(cells.size(), 0.0), r = b, z(cells.size()), s(cells.size()), As(cells.size());
+  std::vector<double>&p = scratch_.p, &r = scratch_.r, &z = scratch_.z, &s = scratch_.s, &As = scratch_.As;
+  p.assign(cells.size(), 0.0);
+  r = b;
+  z.resize(cells.size());
+  s.resize(cells.size());
+  As.resize(cells.size());
   projection_.rhs = max_abs(b);
   const double goal = settings_.tolerance * projection_.rhs;
   if (pressure_dt_ > 0) {
@@ -498,54 +559,99 @@ void Simulation::extrapolate(int layers) {
   // Known: faces of fluid cells. Each layer gives the unknown faces next to known ones the
   // average of those; faces beyond the last layer are set to rest. A layer reads only faces
   // known before it and writes only faces that were not, so its faces run in parallel.
+  // The work stays in the box of the fluid cells grown by the layers: outside it every face
+  // is at rest already (no step writes there), but for the part of the last step's box the
+  // water has left, which is set to rest here.
+  std::array<int, 3> lo{}, hi{}, cover_lo{}, cover_hi{};
+  for (int e = 0; e < 3; ++e) {
+    lo[e] = std::max(0, fluid_lo_[e] - layers - 1);
+    hi[e] = std::min(n_[e] - 1, fluid_hi_[e] + layers + 1);
+    if (fluid_lo_[e] > fluid_hi_[e]) lo[e] = n_[e], hi[e] = -1;  // no fluid
+    cover_lo[e] = std::min(lo[e], extrapolated_lo_[e]);
+    cover_hi[e] = std::max(hi[e], extrapolated_hi_[e]);
+  }
   for (int a = 0; a < 3; ++a) {
-    const auto d = fdims_[a];
     std::vector<double>& u = u_[a];
-    std::vector<std::uint8_t> known(u.size(), 0), fresh(u.size(), 0);
-    const long nk = d[2];
+    const std::vector<std::uint8_t>& wall = wall_[a];
+    // The region's faces on this axis: its cells' faces, one more at the high end of axis a.
+    int r0[3], r1[3];
+    for (int e = 0; e < 3; ++e) r0[e] = lo[e], r1[e] = hi[e] + (e == a);
+    const int rx = r1[0] - r0[0] + 1, ry = r1[1] - r0[1] + 1, rz = r1[2] - r0[2] + 1;
+    if (rx > 0 && ry > 0 && rz > 0) {
+      auto local = [&](int i, int j, int k) { return (std::size_t(k - r0[2]) * ry + (j - r0[1])) * rx + (i - r0[0]); };
+      std::vector<std::uint8_t>& known = known_, &fresh = fresh_;
+      known.assign(std::size_t(rx) * ry * rz, 0);
+      fresh.assign(known.size(), 0);
 #pragma omp parallel for schedule(static)
-    for (long k = 0; k < nk; ++k)
-      for (int j = 0; j < d[1]; ++j)
-        for (int i = 0; i < d[0]; ++i)
-          known[face_index(a, i, j, int(k))] = fluid_face(a, i, j, int(k)) || wall_[a][face_index(a, i, j, int(k))];
-    for (int layer = 0; layer < layers; ++layer) {
-      long added = 0;
+      for (long k = r0[2]; k <= r1[2]; ++k)
+        for (int j = r0[1]; j <= r1[1]; ++j)
+          for (int i = r0[0]; i <= r1[0]; ++i)
+            known[local(i, j, int(k))] = fluid_face(a, i, j, int(k)) || wall[face_index(a, i, j, int(k))];
+      // (Raw pointers and offsets in locals: the flag stores could alias anything else.)
+      double* const uu = u.data();
+      const std::uint8_t* const ww = wall.data();
+      std::uint8_t* const kn = known.data();
+      std::uint8_t* const fr = fresh.data();
+      const std::size_t gy = std::size_t(fdims_[a][0]), gz = gy * std::size_t(fdims_[a][1]);
+      const std::size_t ly = std::size_t(rx), lz = ly * std::size_t(ry);
+      const int x0 = r0[0], x1 = r0[0] + rx - 1, y0 = r0[1], y1 = r0[1] + ry - 1, z0 = r0[2], z1 = r0[2] + rz - 1;
+      for (int layer = 0; layer < layers; ++layer) {
+        long added = 0;
 #pragma omp parallel for reduction(+ : added) schedule(static)
-      for (long k = 0; k < nk; ++k)
-        for (int j = 0; j < d[1]; ++j)
-          for (int i = 0; i < d[0]; ++i) {
-            const std::size_t f = face_index(a, i, j, int(k));
-            if (known[f]) continue;
-            double sum = 0;
-            int count = 0;
-            for (const auto& dir : kDirs) {
-              const int x = i + dir[0], y = j + dir[1], z = int(k) + dir[2];
-              if (x < 0 || y < 0 || z < 0 || x >= d[0] || y >= d[1] || z >= d[2]) continue;
-              const std::size_t g = face_index(a, x, y, z);
-              if (known[g] && !wall_[a][g]) {
-                sum += u[g];
-                ++count;
+        for (long k = z0; k <= z1; ++k)
+          for (int j = y0; j <= y1; ++j) {
+            const std::size_t g0 = face_index(a, x0, j, int(k)), l0 = (std::size_t(k - z0) * ry + std::size_t(j - y0)) * ly;
+            for (int i = x0; i <= x1; ++i) {
+              const std::size_t l = l0 + std::size_t(i - x0), g = g0 + std::size_t(i - x0);
+              if (kn[l]) continue;
+              double sum = 0;
+              int count = 0;
+              auto take = [&](std::size_t lo, std::size_t go) {
+                if (kn[lo] && !ww[go]) {
+                  sum += uu[go];
+                  ++count;
+                }
+              };
+              if (i > x0) take(l - 1, g - 1);
+              if (i < x1) take(l + 1, g + 1);
+              if (j > y0) take(l - ly, g - gy);
+              if (j < y1) take(l + ly, g + gy);
+              if (k > z0) take(l - lz, g - gz);
+              if (k < z1) take(l + lz, g + gz);
+              if (count) {
+                uu[g] = sum / count;
+                fr[l] = 1;
+                ++added;
               }
             }
-            if (count) {
-              u[f] = sum / count;
-              fresh[f] = 1;
-              ++added;
-            }
           }
-      if (added == 0) break;
+        if (added == 0) break;
 #pragma omp parallel for schedule(static)
-      for (long f = 0; f < long(u.size()); ++f)
-        if (fresh[std::size_t(f)]) {
-          known[std::size_t(f)] = 1;
-          fresh[std::size_t(f)] = 0;
-        }
+        for (long l = 0; l < long(known.size()); ++l)
+          if (fresh[std::size_t(l)]) {
+            known[std::size_t(l)] = 1;
+            fresh[std::size_t(l)] = 0;
+          }
+      }
+#pragma omp parallel for schedule(static)
+      for (long k = r0[2]; k <= r1[2]; ++k)
+        for (int j = r0[1]; j <= r1[1]; ++j)
+          for (int i = r0[0]; i <= r1[0]; ++i)
+            if (!known[local(i, j, int(k))]) u[face_index(a, i, j, int(k))] = 0;
     }
+    // Faces of the last box outside this one: at rest.
+    int c0[3], c1[3];
+    for (int e = 0; e < 3; ++e) c0[e] = cover_lo[e], c1[e] = cover_hi[e] + (e == a);
 #pragma omp parallel for schedule(static)
-    for (long f = 0; f < long(u.size()); ++f)
-      if (!known[std::size_t(f)]) u[std::size_t(f)] = 0;
+    for (long k = c0[2]; k <= c1[2]; ++k)
+      for (int j = c0[1]; j <= c1[1]; ++j)
+        for (int i = c0[0]; i <= c1[0]; ++i) {
+          const bool inside = i >= r0[0] && i <= r1[0] && j >= r0[1] && j <= r1[1] && k >= r0[2] && k <= r1[2];
+          if (!inside) u[face_index(a, i, j, int(k))] = 0;
+        }
   }
-  enforce_walls();
+  extrapolated_lo_ = lo;
+  extrapolated_hi_ = hi;
 }
 
 void Simulation::substep(double dt, Progress& progress, FrameReport* report) {
@@ -554,20 +660,21 @@ void Simulation::substep(double dt, Progress& progress, FrameReport* report) {
   FrameReport& r = report ? *report : unused;
   // 1. The free surface moves with the flow of the step's start.
   const auto t0 = clock::now();
-  phi_.advect_step([this](const Vec3d& p) { return velocity(p); }, max_speed_bound(), dt, progress, settings_.cubic_surface);
+  // (The backtrace's first stage starts at the samples, the cell centres, where the velocity
+  // is the mean of each axis's two faces: what trilinear interpolation gives there, cheaper.)
+  const std::function<Vec3d(int, int, int)> at_centre = [this](int i, int j, int k) {
+    if (i >= n_[0] || j >= n_[1] || k >= n_[2]) return velocity(origin_ + h_ * Vec3d(i + 0.5, j + 0.5, k + 0.5));
+    return Vec3d(0.5 * (face(0, i, j, k) + face(0, i + 1, j, k)), 0.5 * (face(1, i, j, k) + face(1, i, j + 1, k)),
+                 0.5 * (face(2, i, j, k) + face(2, i, j, k + 1)));
+  };
+  phi_.advect_step([this](const Vec3d& p) { return velocity(p); }, max_speed_bound(), dt, progress, settings_.cubic_surface,
+                   &at_centre);
   classify();
   r.surface_seconds += seconds_since(t0);
   // 2. Self-advection, 3. gravity, 4. walls.
   progress.check();
   const auto t1 = clock::now();
   advect_velocity(dt);
-  const Vec3d g = settings_.gravity * dt;
-  for (int a = 0; a < 3; ++a) {
-    std::vector<double>& u = u_[a];
-    const std::vector<std::uint8_t>& w = wall_[a];
-#pragma omp parallel for schedule(static)
-    for (long f = 0; f < long(u.size()); ++f) u[std::size_t(f)] = w[std::size_t(f)] ? 0.0 : u[std::size_t(f)] + g[a];
-  }
   r.advect_seconds += seconds_since(t1);
   // 5. Projection, toward the divergence that restores the volume lost so far.
   const auto t2 = clock::now();

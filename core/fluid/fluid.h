@@ -131,13 +131,14 @@ class Simulation {
     return (std::size_t(k) * d[1] + j) * d[0] + i;
   }
   double interpolate(int axis, const Vec3d& p) const;
+  //! Component `axis` trilinear from face (c) with weights t per axis.
+  double trilinear(int axis, const int c[3], const double t[3]) const;
   //! The face (component `a`, index i, j, k) belongs to a fluid cell on either side.
   bool fluid_face(int a, int i, int j, int k) const;
   //! The CFL speed: over the fluid cells, the largest |u| whose components are each the
   //! larger magnitude of the cell's two faces on that axis.
   double max_speed_bound() const;
   void classify();
-  void enforce_walls();
   void advect_velocity(double dt);
   void project(double dt, const Progress& progress);
   void extrapolate(int layers);
@@ -145,11 +146,15 @@ class Simulation {
   Settings settings_;
   std::array<int, 3> n_{};
   double h_ = 0;
+  double inv_h_ = 0;
   Vec3d origin_;                                  // the domain's min corner
   std::array<std::array<int, 3>, 3> fdims_{};     // face grid dims per component
   std::array<std::vector<double>, 3> u_, spare_;  // face velocities
   std::array<std::vector<std::uint8_t>, 3> wall_; // face carries no flow (solid or domain wall)
   std::vector<std::uint8_t> type_;
+  std::array<int, 3> fluid_lo_{}, fluid_hi_{};     // the fluid cells' box (classify(); lo > hi: none)
+  std::array<int, 3> extrapolated_lo_{}, extrapolated_hi_{};  // the cells the last extrapolation covered
+  std::vector<std::uint8_t> known_, fresh_;       // extrapolate()'s flags
   std::vector<float> solid_phi_;                  // the solids' field at cell centres
   levelset::LevelSet phi_;
   double initial_volume_ = 0;
@@ -161,6 +166,12 @@ class Simulation {
   std::vector<double> pressure_;                  // the last solve's p per cell (0 outside the fluid)
   double pressure_dt_ = 0;                        // and its step
   PoissonMultigrid mg_;
+  struct Scratch {  // project()'s buffers
+    std::vector<std::int32_t> index, slab;
+    std::vector<std::array<int, 3>> cells;
+    std::vector<std::array<std::int32_t, 6>> nbr;
+    std::vector<double> diag, b, precon, p, r, z, s, As;
+  } scratch_;
   std::vector<double> grid_diag_;                 // the fluid cells' diagonal, per cell, for mg_
 };
 

@@ -47,6 +47,7 @@ void PoissonMultigrid::reset(const std::array<int, 3>& n, const std::vector<std:
   Level& l0 = levels_[0];
   l0.type = type;
   l0.diag = diag;
+  find_rows(l0);
   for (std::size_t li = 1; li < levels_.size(); ++li) {
     const Level& f = levels_[li - 1];
     Level& c = levels_[li];
@@ -85,7 +86,25 @@ void PoissonMultigrid::reset(const std::array<int, 3>& n, const std::vector<std:
             }
           c.diag[q] = d;
         }
+    find_rows(c);
   }
+  // Between resets x and r are non-zero at unknowns alone (the loops write nothing else).
+  for (Level& l : levels_) {
+    std::fill(l.x.begin(), l.x.end(), 0.0);
+    std::fill(l.r.begin(), l.r.end(), 0.0);
+  }
+}
+
+void PoissonMultigrid::find_rows(Level& l) {
+  l.rows.clear();
+  for (int k = 0; k < l.n[2]; ++k)
+    for (int j = 0; j < l.n[1]; ++j) {
+      const std::uint8_t* t = &l.type[l.index(0, j, k)];
+      int i0 = 0, i1 = l.n[0] - 1;
+      while (i0 <= i1 && t[i0] != kUnknown) ++i0;
+      while (i1 >= i0 && t[i1] != kUnknown) --i1;
+      if (i0 <= i1) l.rows.push_back({j, k, i0, i1});
+    }
 }
 
 // Σ x over the six neighbours of cell q = (i, j, k) inside the grid. Only unknowns hold a
@@ -102,85 +121,100 @@ inline double PoissonMultigrid::neighbour_sum(const Level& l, std::size_t q, int
   return s;
 }
 
+// Small levels run on one thread: there a parallel loop costs more than it saves.
+constexpr long kParallelRows = 256;
+
 void PoissonMultigrid::smooth(Level& l, int colour) {
-  const int nx = l.n[0], ny = l.n[1], nz = l.n[2];
-#pragma omp parallel for schedule(static)
-  for (long k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j)
-      for (int i = (j + int(k) + colour) & 1; i < nx; i += 2) {
-        const std::size_t q = l.index(i, j, int(k));
-        if (l.type[q] != kUnknown) continue;
-        l.x[q] = (l.b[q] + neighbour_sum(l, q, i, j, int(k))) / l.diag[q];
-      }
+  const long rows = long(l.rows.size());
+#pragma omp parallel for schedule(static) if (rows >= kParallelRows)
+  for (long r = 0; r < rows; ++r) {
+    const Row& w = l.rows[std::size_t(r)];
+    int i = w.i0;
+    if (((i + w.j + w.k + colour) & 1) != 0) ++i;
+    for (; i <= w.i1; i += 2) {
+      const std::size_t q = l.index(i, w.j, w.k);
+      if (l.type[q] != kUnknown) continue;
+      l.x[q] = (l.b[q] + neighbour_sum(l, q, i, w.j, w.k)) / l.diag[q];
+    }
+  }
 }
 
 void PoissonMultigrid::residual(Level& l) {
-  const int nx = l.n[0], ny = l.n[1], nz = l.n[2];
-#pragma omp parallel for schedule(static)
-  for (long k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i) {
-        const std::size_t q = l.index(i, j, int(k));
-        if (l.type[q] != kUnknown) {
-          l.r[q] = 0;
-          continue;
-        }
-        l.r[q] = l.b[q] - l.diag[q] * l.x[q] + neighbour_sum(l, q, i, j, int(k));
-      }
+  const long rows = long(l.rows.size());
+#pragma omp parallel for schedule(static) if (rows >= kParallelRows)
+  for (long r = 0; r < rows; ++r) {
+    const Row& w = l.rows[std::size_t(r)];
+    for (int i = w.i0; i <= w.i1; ++i) {
+      const std::size_t q = l.index(i, w.j, w.k);
+      if (l.type[q] == kUnknown) l.r[q] = l.b[q] - l.diag[q] * l.x[q] + neighbour_sum(l, q, i, w.j, w.k);
+    }
+  }
 }
 
+namespace {
+// The fine cells coarse cell c gathers from along one axis (from f0, up to four) and their
+// weights (the transpose of taps).
+struct Gather {
+  int f0, count;
+  double w[4];
+};
+inline Gather gather(int c, int nf, int nc) {
+  Gather g{std::max(0, 2 * c - 1), 0, {}};
+  for (int f = g.f0; f <= std::min(nf - 1, 2 * c + 2); ++f) g.w[g.count++] = weight(f, c, nc);
+  return g;
+}
+}  // namespace
+
 void PoissonMultigrid::restrict_to(const Level& f, Level& c) {
-  const long nk = c.n[2];
-#pragma omp parallel for schedule(static)
-  for (long k = 0; k < nk; ++k)
-    for (int j = 0; j < c.n[1]; ++j)
-      for (int i = 0; i < c.n[0]; ++i) {
-        const std::size_t q = c.index(i, j, int(k));
-        if (c.type[q] != kUnknown) {
-          c.b[q] = 0;
-          continue;
+  const long rows = long(c.rows.size());
+  const std::size_t sy = std::size_t(f.n[0]);
+#pragma omp parallel for schedule(static) if (rows >= kParallelRows)
+  for (long r = 0; r < rows; ++r) {
+    const Row& w = c.rows[std::size_t(r)];
+    const Gather gz = gather(w.k, f.n[2], c.n[2]), gy = gather(w.j, f.n[1], c.n[1]);
+    for (int i = w.i0; i <= w.i1; ++i) {
+      const std::size_t q = c.index(i, w.j, w.k);
+      if (c.type[q] != kUnknown) continue;
+      const Gather gx = gather(i, f.n[0], c.n[0]);
+      double s = 0;
+      for (int z = 0; z < gz.count; ++z) {
+        const double* rz = &f.r[f.index(gx.f0, gy.f0, gz.f0 + z)];
+        double sy_sum = 0;
+        for (int y = 0; y < gy.count; ++y) {
+          const double* ry = rz + std::size_t(y) * sy;
+          double sx = 0;
+          for (int x = 0; x < gx.count; ++x) sx += gx.w[x] * ry[x];
+          sy_sum += gy.w[y] * sx;
         }
-        double s = 0;
-        for (int z = std::max(0, 2 * int(k) - 1); z <= std::min(f.n[2] - 1, 2 * int(k) + 2); ++z) {
-          const double wz = weight(z, int(k), c.n[2]);
-          if (wz == 0) continue;
-          for (int y = std::max(0, 2 * j - 1); y <= std::min(f.n[1] - 1, 2 * j + 2); ++y) {
-            const double wy = wz * weight(y, j, c.n[1]);
-            if (wy == 0) continue;
-            for (int x = std::max(0, 2 * i - 1); x <= std::min(f.n[0] - 1, 2 * i + 2); ++x) {
-              const double w = wy * weight(x, i, c.n[0]);
-              if (w != 0) s += w * f.r[f.index(x, y, z)];
-            }
-          }
-        }
-        c.b[q] = 0.5 * s;
+        s += gz.w[z] * sy_sum;
       }
+      c.b[q] = 0.5 * s;
+    }
+  }
 }
 
 void PoissonMultigrid::prolong_to(const Level& c, Level& f) {
-  const long nk = f.n[2];
-#pragma omp parallel for schedule(static)
-  for (long k = 0; k < nk; ++k) {
-    const Taps tz = taps(int(k), c.n[2]);
-    for (int j = 0; j < f.n[1]; ++j) {
-      const Taps ty = taps(j, c.n[1]);
-      for (int i = 0; i < f.n[0]; ++i) {
-        const std::size_t q = f.index(i, j, int(k));
-        if (f.type[q] != kUnknown) continue;
-        const Taps tx = taps(i, c.n[0]);
-        double s = 0;
-        for (int a = 0; a < 2; ++a)
-          for (int b = 0; b < 2; ++b)
-            for (int e = 0; e < 2; ++e) s += tz.w[a] * ty.w[b] * tx.w[e] * c.x[c.index(tx.c[e], ty.c[b], tz.c[a])];
-        f.x[q] += s;
-      }
+  const long rows = long(f.rows.size());
+#pragma omp parallel for schedule(static) if (rows >= kParallelRows)
+  for (long r = 0; r < rows; ++r) {
+    const Row& w = f.rows[std::size_t(r)];
+    const Taps tz = taps(w.k, c.n[2]), ty = taps(w.j, c.n[1]);
+    for (int i = w.i0; i <= w.i1; ++i) {
+      const std::size_t q = f.index(i, w.j, w.k);
+      if (f.type[q] != kUnknown) continue;
+      const Taps tx = taps(i, c.n[0]);
+      double s = 0;
+      for (int a = 0; a < 2; ++a)
+        for (int b = 0; b < 2; ++b)
+          for (int e = 0; e < 2; ++e) s += tz.w[a] * ty.w[b] * tx.w[e] * c.x[c.index(tx.c[e], ty.c[b], tz.c[a])];
+      f.x[q] += s;
     }
   }
 }
 
 void PoissonMultigrid::cycle(std::size_t li) {
   Level& l = levels_[li];
-  std::fill(l.x.begin(), l.x.end(), 0.0);
+  for (const Row& w : l.rows) std::fill(&l.x[l.index(w.i0, w.j, w.k)], &l.x[l.index(w.i1, w.j, w.k)] + 1, 0.0);
   if (li + 1 == levels_.size()) {
     for (int s = 0; s < coarse_sweeps; ++s) {
       smooth(l, 0);

@@ -40,10 +40,14 @@ class PoissonMultigrid {
   int coarse_sweeps = 20;    //!< on the coarsest level, in each direction
 
  private:
+  struct Row {  // the unknowns of row (j, k) lie in [i0, i1]
+    int j, k, i0, i1;
+  };
   struct Level {
     std::array<int, 3> n{};
     std::vector<std::uint8_t> type;
     std::vector<double> diag, x, b, r;
+    std::vector<Row> rows;  // the rows holding unknowns: every loop runs over these alone
     std::size_t size() const { return std::size_t(n[0]) * n[1] * n[2]; }
     std::size_t index(int i, int j, int k) const { return (std::size_t(k) * n[1] + j) * n[0] + i; }
   };
@@ -53,6 +57,7 @@ class PoissonMultigrid {
   void restrict_to(const Level& fine, Level& coarse);
   void prolong_to(const Level& coarse, Level& fine);
   void cycle(std::size_t level);
+  static void find_rows(Level& l);
 
   std::vector<Level> levels_;
 };

@@ -96,8 +96,27 @@ double LevelSet::sample(const Vec3d& p) const {
   double t[3];
   for (int d = 0; d < 3; ++d) {
     const double x = std::clamp(q[d], 0.0, double(grid_.samples[d] - 1));
-    c[d] = std::min(int(std::floor(x)), grid_.samples[d] - 2);
+    c[d] = std::min(int(x), grid_.samples[d] - 2);
     t[d] = x - c[d];
+  }
+  if ((c[0] & 7) < 7 && (c[1] & 7) < 7 && (c[2] & 7) < 7) {
+    // All eight in one block (49 times in 64 when the point is anywhere).
+    const std::size_t b = block_index(c[0] >> 3, c[1] >> 3, c[2] >> 3);
+    const int l = local_index(c[0], c[1], c[2]);
+    const std::int32_t slot = table_[b];
+    float v[8];
+    if (slot < 0) {
+      std::fill(v, v + 8, sign_[b] * background_);
+    } else {
+      const float* d = &data_[std::size_t(slot) * kBlockVoxels + std::size_t(l)];
+      constexpr int off[8] = {0, 1, kBlock, kBlock + 1, kBlock * kBlock, kBlock * kBlock + 1, kBlock * kBlock + kBlock,
+                              kBlock * kBlock + kBlock + 1};
+      for (int q = 0; q < 8; ++q) v[q] = d[off[q]];
+    }
+    const double x00 = v[0] + t[0] * (v[1] - v[0]), x10 = v[2] + t[0] * (v[3] - v[2]);
+    const double x01 = v[4] + t[0] * (v[5] - v[4]), x11 = v[6] + t[0] * (v[7] - v[6]);
+    const double y0 = x00 + t[1] * (x10 - x00), y1 = x01 + t[1] * (x11 - x01);
+    return y0 + t[2] * (y1 - y0);
   }
   double v = 0;
   for (int corner = 0; corner < 8; ++corner) {
@@ -119,7 +138,7 @@ double LevelSet::sample_cubic(const Vec3d& p) const {
   const std::size_t stride[3] = {1, std::size_t(nb_[0]), std::size_t(nb_[0]) * nb_[1]};
   for (int d = 0; d < 3; ++d) {
     const double x = std::clamp(q[d], 0.0, double(grid_.samples[d] - 1));
-    const int c = std::min(int(std::floor(x)), grid_.samples[d] - 2);
+    const int c = std::min(int(x), grid_.samples[d] - 2);
     const double t = x - c, t2 = t * t, t3 = t2 * t;
     w[d][0] = 0.5 * (-t3 + 2 * t2 - t);
     w[d][1] = 0.5 * (3 * t3 - 5 * t2 + 2);
@@ -159,24 +178,36 @@ void LevelSet::for_each_active(F&& f) const {
 
 template <class F>
 double LevelSet::step(F&& update) {
+  // One pass: the update, clamped to the band, and how far the zero set moved (the largest
+  // change next to it).
   spare_.resize(data_.size());
-  for_each_active([&](int i, int j, int k, std::size_t slot) { spare_[slot] = float(update(i, j, k, data_[slot])); });
-  std::swap(data_, spare_);
-  return front_motion();
-}
-
-double LevelSet::front_motion() const {
-  // How far the zero set moved in the last step: the largest change next to it.
   const float near = float(1.5 * grid_.spacing);
+  const float bound = dense() ? std::numeric_limits<float>::infinity() : background_;
+  const long n = long(blocks_.size());
   float most = 0;
-  for (std::size_t q = 0; q < data_.size(); ++q)
-    if (std::abs(spare_[q]) < near) most = std::max(most, std::abs(data_[q] - spare_[q]));
+#pragma omp parallel for schedule(static) reduction(max : most)
+  for (long s = 0; s < n; ++s) {
+    const auto [bi, bj, bk] = blocks_[std::size_t(s)];
+    const std::size_t base = std::size_t(s) * kBlockVoxels;
+    for (int z = 0; z < kBlock; ++z)
+      for (int y = 0; y < kBlock; ++y)
+        for (int x = 0; x < kBlock; ++x) {
+          const std::size_t slot = base + std::size_t((z * kBlock + y) * kBlock + x);
+          const float old = data_[slot];
+          const float v = std::clamp(float(update(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, old)), -bound, bound);
+          spare_[slot] = v;
+          if (std::abs(old) < near) most = std::max(most, std::abs(v - old));
+        }
+  }
+  std::swap(data_, spare_);
   return most;
 }
 
 void LevelSet::clamp_to_band() {
   if (dense()) return;
-  for (float& v : data_) v = std::clamp(v, -background_, background_);
+  const long n = long(data_.size());
+#pragma omp parallel for schedule(static)
+  for (long q = 0; q < n; ++q) data_[std::size_t(q)] = std::clamp(data_[std::size_t(q)], -background_, background_);
 }
 
 // ---------------------------------------------------------------- the band
@@ -363,7 +394,6 @@ void LevelSet::csg(Csg op, const implicit::Node& field, Progress& progress) {
     return op == Csg::Union ? std::min<double>(phi, f) : op == Csg::Intersection ? std::max<double>(phi, f) : std::max<double>(phi, -f);
   });
   progress.update("csg", 1.0);
-  clamp_to_band();
   rebuild_band(progress);
 }
 
@@ -371,16 +401,18 @@ void LevelSet::csg(Csg op, const implicit::Node& field, Progress& progress) {
 
 void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcell) {
   const double h = grid_.spacing;
-  reinit_phi0_ = data_;
-  const std::vector<float>& phi0 = reinit_phi0_;
+  reinit_speed_ = data_;
+  const std::vector<float>& phi0 = reinit_speed_;
   // Russo–Smereka: samples next to the interface are pinned to their distance estimate
   // D = φ₀ / |∇φ₀|, so the zero set stays where it is.
   std::vector<float>& pinned = reinit_pinned_;
   pinned.assign(data_.size(), std::numeric_limits<float>::quiet_NaN());
   for_each_active([&](int i, int j, int k, std::size_t slot) {
     const double p = phi0[slot];
-    const float nbr[6] = {at(i - 1, j, k), at(i + 1, j, k), at(i, j - 1, k), at(i, j + 1, k), at(i, j, k - 1), at(i, j, k + 1)};
-    const float far[6] = {at(i - 2, j, k), at(i + 2, j, k), at(i, j - 2, k), at(i, j + 2, k), at(i, j, k - 2), at(i, j, k + 2)};
+    const float nbr[6] = {neighbour<0, -1>(i, j, k, slot), neighbour<0, 1>(i, j, k, slot), neighbour<1, -1>(i, j, k, slot),
+                          neighbour<1, 1>(i, j, k, slot),  neighbour<2, -1>(i, j, k, slot), neighbour<2, 1>(i, j, k, slot)};
+    const float far[6] = {neighbour<0, -2>(i, j, k, slot), neighbour<0, 2>(i, j, k, slot), neighbour<1, -2>(i, j, k, slot),
+                          neighbour<1, 2>(i, j, k, slot),  neighbour<2, -2>(i, j, k, slot), neighbour<2, 2>(i, j, k, slot)};
     bool crossing = p == 0;
     for (float q : nbr) crossing |= (q < 0) != (p < 0);
     if (!subcell && std::abs(p) < 2 * h) {
@@ -404,12 +436,23 @@ void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcel
     }
     pinned[slot] = float(p * h / std::max(std::sqrt(g2), 1e-6 * h));
   });
+  // From here on the iterations need φ₀ only for its smoothed sign S(φ₀) = φ₀ / √(φ₀² + h²).
+  {
+    const long n = long(phi0.size());
+#pragma omp parallel for schedule(static)
+    for (long q = 0; q < n; ++q) {
+      const double p = reinit_speed_[std::size_t(q)];
+      reinit_speed_[std::size_t(q)] = float(p / std::sqrt(p * p + h * h));
+    }
+  }
   for (int it = 0; it < iterations; ++it) {
     if (progress && it % 4 == 0) progress->check();
     spare_.resize(data_.size());
-    for_each_active([&](int i, int j, int k, std::size_t slot) { spare_[slot] = float(reinit_update(i, j, k, slot)); });
+    const float bound = dense() ? std::numeric_limits<float>::infinity() : background_;
+    for_each_active([&](int i, int j, int k, std::size_t slot) {
+      spare_[slot] = std::clamp(float(reinit_update(i, j, k, slot)), -bound, bound);
+    });
     std::swap(data_, spare_);
-    clamp_to_band();
   }
 }
 
@@ -417,13 +460,13 @@ double LevelSet::reinit_update(int i, int j, int k, std::size_t slot) const {
   const double h = grid_.spacing;
   const double dt = 0.45 * h;
   const double c = data_[slot];
-  const double p0 = reinit_phi0_[slot];
+  const double s = reinit_speed_[slot];  // S(φ₀), see reinit_iterations
   const float pin = reinit_pinned_[slot];
-  if (!std::isnan(pin)) return c - (dt / h) * ((p0 < 0 ? -1 : 1) * std::abs(c) - pin);
-  const double a[3] = {(c - at(i - 1, j, k)) / h, (c - at(i, j - 1, k)) / h, (c - at(i, j, k - 1)) / h};
-  const double b[3] = {(at(i + 1, j, k) - c) / h, (at(i, j + 1, k) - c) / h, (at(i, j, k + 1) - c) / h};
-  const double s = p0 / std::sqrt(p0 * p0 + h * h);
-  return c - dt * s * (godunov(a, b, s > 0) - 1);
+  if (!std::isnan(pin)) return c - 0.45 * ((s < 0 ? -1 : 1) * std::abs(c) - pin);
+  // (Godunov's |∇φ| is homogeneous: the differences are divided by h once, at the end.)
+  const double a[3] = {c - neighbour<0, -1>(i, j, k, slot), c - neighbour<1, -1>(i, j, k, slot), c - neighbour<2, -1>(i, j, k, slot)};
+  const double b[3] = {neighbour<0, 1>(i, j, k, slot) - c, neighbour<1, 1>(i, j, k, slot) - c, neighbour<2, 1>(i, j, k, slot) - c};
+  return c - dt * s * (godunov(a, b, s > 0) / h - 1);
 }
 
 LevelSet::StepReport LevelSet::reinitialize(int iterations, Progress& progress) {
@@ -467,7 +510,6 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
       const double b[3] = {(at(i + 1, j, k) - c) / h, (at(i, j + 1, k) - c) / h, (at(i, j, k + 1) - c) / h};
       return outward ? c - dt * godunov(a, b, true) : c + dt * godunov(a, b, false);
     });
-    clamp_to_band();
     return moved;
   }, [&] { rebuild_band(progress); });
   return {dt, steps};
@@ -489,7 +531,6 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
       const double b[3] = {(at(i + 1, j, k) - c) / h, (at(i, j + 1, k) - c) / h, (at(i, j, k + 1) - c) / h};
       return c - dt * (f > 0 ? f * godunov(a, b, true) : f * godunov(a, b, false));
     });
-    clamp_to_band();
     return moved;
   }, [&] { rebuild_band(progress); });
   return {dt, steps};
@@ -521,7 +562,6 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
                          2 * (px * py * pxy + px * pz * pxz + py * pz * pyz);
       return c + dt * num / g2;
     });
-    clamp_to_band();
     return moved;
   }, [&] { rebuild_band(progress); });
   return {dt, steps};
@@ -548,26 +588,22 @@ LevelSet::StepReport LevelSet::advect(const std::function<Vec3d(const Vec3d&)>& 
   return {dt, steps};
 }
 
-double LevelSet::advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic) {
-  spare_.resize(data_.size());
-  for_each_active([&](int i, int j, int k, std::size_t slot) {
+double LevelSet::advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic,
+                             const std::function<Vec3d(int, int, int)>* at_sample) {
+  return step([&](int i, int j, int k, float) {
     const Vec3d x = grid_.point(i, j, k);
-    const Vec3d mid = x - 0.5 * dt * velocity(x);
+    const Vec3d mid = x - 0.5 * dt * (at_sample ? (*at_sample)(i, j, k) : velocity(x));
     const Vec3d from = x - dt * velocity(mid);
-    spare_[slot] = float(cubic ? sample_cubic(from) : sample(from));
+    return cubic ? sample_cubic(from) : sample(from);
   });
-  std::swap(data_, spare_);
-  const double moved = front_motion();
-  clamp_to_band();
-  return moved;
 }
 
 void LevelSet::advect_step(const std::function<Vec3d(const Vec3d&)>& velocity, double max_speed, double dt,
-                           Progress& progress, bool cubic) {
+                           Progress& progress, bool cubic, const std::function<Vec3d(int, int, int)>* at_sample) {
   if (dt <= 0) return;
   const int steps = std::max(1, int(std::ceil(dt * max_speed / grid_.spacing)));
   for (int s = 0; s < steps; ++s) {
-    pending_motion_ += advect_once(velocity, dt / steps, cubic);
+    pending_motion_ += advect_once(velocity, dt / steps, cubic, at_sample);
     if (pending_motion_ >= motion_budget()) {
       rebuild_band(progress);
       pending_motion_ = 0;

@@ -96,8 +96,10 @@ class LevelSet {
   //! `dt` is split into CFL-1 steps by `max_speed`, and the band is rebuilt only once the
   //! front has moved far enough since the last rebuild, not at the end of every call.
   //! `cubic`: resample tricubic (less smearing) rather than trilinear (a quarter the cost).
+  //! `at_sample`, where given, is the same velocity at sample (i, j, k), cheaper there than
+  //! the general `velocity` (the fluid's cell centres).
   void advect_step(const std::function<Vec3d(const Vec3d&)>& velocity, double max_speed, double dt, Progress& progress,
-                   bool cubic = true);
+                   bool cubic = true, const std::function<Vec3d(int, int, int)>* at_sample = nullptr);
   //! Moves the surface toward the zero set of `target` (speed −φ_target, clamped to the band).
   StepReport morph(const implicit::Node& target, double time, Progress& progress);
   //! Reinitialisation: `iterations` pseudo-time steps of Δt = 0.45 h.
@@ -139,14 +141,25 @@ class LevelSet {
     const std::int32_t slot = table_[b];
     return slot < 0 ? sign_[b] * background_ : data_[std::size_t(slot) * kBlockVoxels + local];
   }
+  //! φ at sample (i, j, k) + off along `axis`, for the active sample (i, j, k) in `slot`:
+  //! read in place when the neighbour is in the same block and the grid, else by at().
+  template <int axis, int off>
+  float neighbour(int i, int j, int k, std::size_t slot) const {
+    const int c = axis == 0 ? i : axis == 1 ? j : k;
+    const int l = int(slot >> (3 * axis)) & 7;
+    constexpr std::ptrdiff_t stride = axis == 0 ? 1 : axis == 1 ? kBlock : kBlock * kBlock;
+    if (l + off >= 0 && l + off < kBlock && c + off >= 0 && c + off < grid_.samples[axis])
+      return data_[std::size_t(std::ptrdiff_t(slot) + off * stride)];
+    return axis == 0 ? at(i + off, j, k) : axis == 1 ? at(i, j + off, k) : at(i, j, k + off);
+  }
   //! Runs f(i, j, k, slot) for every active sample, blocks in parallel.
   template <class F> void for_each_active(F&& f) const;
-  //! One explicit step computed from the current values into the spare buffer, then
-  //! swapped; returns how far the zero set moved at most.
+  //! One explicit step computed from the current values into the spare buffer (clamped to
+  //! the band), then swapped; returns how far the zero set moved at most.
   template <class F> double step(F&& update);
-  double front_motion() const;
-  //! One semi-Lagrangian step (RK2 backtrace, tricubic); returns the front's motion.
-  double advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic = true);
+  //! One semi-Lagrangian step (RK2 backtrace, tricubic or trilinear); returns the front's motion.
+  double advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic = true,
+                     const std::function<Vec3d(int, int, int)>* at_sample = nullptr);
   double motion_budget() const { return dense() ? 1e30 : 0.5 * (band_ - 1) * grid_.spacing; }
   double reinit_update(int i, int j, int k, std::size_t slot) const;
   //! Narrow band: activates blocks near the zero set and their neighbours, drops the rest,
@@ -167,8 +180,8 @@ class LevelSet {
   std::vector<std::int8_t> sign_;              // inactive block: −1 inside, +1 outside
   std::vector<std::array<int, 3>> blocks_;     // active blocks' coordinates
   std::vector<float> data_, spare_;            // active blocks' samples, kBlockVoxels each
-  std::vector<float> reinit_phi0_, reinit_pinned_;
-  double pending_motion_ = 0;  // front motion since the last band rebuild (advect_step)  // φ₀ and the subcell-fix distances of a reinitialisation
+  std::vector<float> reinit_speed_, reinit_pinned_;  // a reinitialisation's φ₀ (then S(φ₀)) and subcell-fix distances
+  double pending_motion_ = 0;  // front motion since the last band rebuild (advect_step)
 };
 
 //! Named velocity fields for the advect operation.
