@@ -9,7 +9,7 @@ endif()
 find_package(meshoptimizer REQUIRED)
 add_executable(facet_bench facet_bench.cpp)
 target_include_directories(facet_bench PRIVATE ${TINYOBJ_INCLUDE} ${PROJECT_SOURCE_DIR})
-target_link_libraries(facet_bench PRIVATE facet_jobs ${TINYOBJ_LIB} meshoptimizer::meshoptimizer)
+target_link_libraries(facet_bench PRIVATE facet_jobs ${TINYOBJ_LIB})
 target_compile_definitions(facet_bench PRIVATE FACET_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data" FACET_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}")
 
 # Subdivision against OpenSubdiv, OpenMesh and CGAL. Debian's OpenSubdivConfig.cmake names
@@ -32,6 +32,12 @@ find_package(OpenMP REQUIRED)
 add_executable(implicit_bench implicit_bench.cpp)
 target_include_directories(implicit_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(implicit_bench PRIVATE facet_core nlohmann_json::nlohmann_json ${OPENVDB_LIB} ${TBB_LIB} ${IMATH_LIB} OpenMP::OpenMP_CXX)
+
+# Decimation against meshoptimizer, OpenMesh's Decimater and CGAL's edge_collapse.
+add_executable(decimate_bench decimate_bench.cpp)
+target_include_directories(decimate_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(decimate_bench PRIVATE _USE_MATH_DEFINES)
+target_link_libraries(decimate_bench PRIVATE facet_io meshoptimizer::meshoptimizer ${OPENMESH_TOOLS} ${OPENMESH_CORE} CGAL::CGAL)
 
 # The fluid solver on its own (no packaged peer).
 add_executable(fluid_bench fluid_bench.cpp)

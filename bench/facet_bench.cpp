@@ -2,10 +2,9 @@
 //   - parse throughput (MB/s): OBJ against tinyobjloader; PLY and STL (no peer reader in Debian's C++ set)
 //   - half-edge build rate and bytes per triangle
 //   - analysis time per million triangles
-//   - decimation time and sampled error against meshoptimizer (meshopt_simplify)
+//   - decimation time on a 1.3 M triangle sphere (against the peers: decimate_bench.cpp)
 //   - Draco GLB size: written by scripts/bench, which also runs the draco_encoder CLI
 // Prints a Markdown table on stdout. Each figure is the best of several repetitions.
-#include <meshoptimizer.h>
 #include <tiny_obj_loader.h>
 
 #include <chrono>
@@ -17,7 +16,6 @@
 
 #include "bench/timing.h"
 #include "core/analysis/analyze.h"
-#include "core/analysis/distance.h"
 #include "core/mesh/mesh_ops.h"
 #include "core/remesh/decimate.h"
 #include "core/io/mesh_io.h"
@@ -75,37 +73,8 @@ int main(int argc, char** argv) {
   const double t_analyze = best_seconds(3, [&] { analyze(sphere, {}, progress); });
   std::printf("| analyze (topology + both curvatures' inputs), per M triangles | %.3f s | — | — |\n", t_analyze / mtri);
 
-  // Decimation against meshoptimizer's meshopt_simplify at the same face count; both measured
-  // with the same sampled symmetric distance (OpenMesh and CGAL are still to be added).
-  for (const char* name : {"stanford-bunny.obj", "fandisk.obj", "spot_triangulated.obj"})
-    for (double ratio : {0.1, 0.01}) {
-      Mesh in = triangulate(io::read_mesh_file(data + "/" + name));
-      in.texcoords.clear();  // geometry only, as meshopt_simplify sees it
-      in.normals.clear();
-      DecimateOptions o;
-      o.target_ratio = ratio;
-      DecimateResult r;
-      const double t = best_seconds(3, [&] { r = decimate(in, o, progress); });
-      const SurfaceDeviation dev = surface_deviation(in, r.mesh);
-      const double diag = bounding_box(in).diagonal().norm();
-      std::vector<unsigned> out(in.corners.size());
-      std::size_t n = 0;
-      const std::size_t target_index = static_cast<std::size_t>(std::llround(ratio * double(in.num_faces()))) * 3;
-      const double t_mo = best_seconds(3, [&] {
-        n = meshopt_simplify(out.data(), in.corners.data(), in.corners.size(), in.positions[0].data(), in.num_vertices(),
-                             sizeof(Vec3f), target_index, 1.0f, 0, nullptr);
-      });
-      Mesh mo;
-      mo.positions = in.positions;
-      for (std::size_t i = 0; i + 2 < n; i += 3) mo.add_face({out[i], out[i + 1], out[i + 2]});
-      const SurfaceDeviation dmo = surface_deviation(in, mo);
-      std::printf("| decimate %s to %g%%: time | %.3f s (%.2f M input triangles/s) | meshoptimizer %.3f s | %.2f |\n", name, ratio * 100,
-                  t, in.num_faces() / 1e6 / t, t_mo, t / t_mo);
-      std::printf("| decimate %s to %g%%: Hausdorff / RMS (of the diagonal), faces | %.2e / %.2e, %zu | meshoptimizer %.2e / %.2e, %zu | %.2f / %.2f |\n",
-                  name, ratio * 100, dev.hausdorff / diag, dev.rms / diag, r.mesh.num_faces(), dmo.hausdorff / diag, dmo.rms / diag,
-                  mo.num_faces(), dev.hausdorff / dmo.hausdorff, dev.rms / dmo.rms);
-    }
   {
+    // (Decimation against the peers is bench/decimate_bench.cpp.)
     DecimateOptions o;
     o.target_ratio = 0.1;
     const double t = best_seconds(1, [&] { decimate(sphere, o, progress); });

@@ -50,11 +50,22 @@ struct Quadric {
   }
 };
 
+// A collapse as it was planned: still current while both ends keep their versions (a
+// collapse changes the position, quadric and boundary flag of the vertex it keeps, and bumps
+// the versions of both ends), so it need not be planned again when it comes off the heap.
 struct Candidate {
-  double cost;
-  Index u, v;
-  std::uint32_t vu, vv;
-  bool operator<(const Candidate& o) const { return cost > o.cost; }  // min-heap
+  double priority;  // the heap's order: the quadric error, or the view heuristic
+  double cost;      // quadric error at pos
+  Vec3d pos;
+  Index keep, gone;
+  std::uint32_t vkeep, vgone;
+};
+// The heap holds only the order and where the candidate lies in a pool: a pop sifts through
+// some twenty levels, and small entries keep that in cache.
+struct HeapEntry {
+  double priority;
+  std::uint32_t slot;
+  bool operator<(const HeapEntry& o) const { return priority > o.priority; }  // min-heap
 };
 
 class Decimator {
@@ -145,13 +156,17 @@ class Decimator {
       if (!(max_eye_ > 0)) max_eye_ = 1;
       if (!(max_len_ > 0)) max_len_ = 1;
     }
-    std::vector<Candidate> initial;
+    std::vector<HeapEntry> initial;
     initial.reserve(hm.num_edges());
+    pool_.reserve(hm.num_edges());
     for (Index h = 0; h < hm.num_halfedges(); ++h)
       if (hm.from(h) < hm.to(h)) {
-        if (auto c = candidate(hm.from(h), hm.to(h))) initial.push_back(*c);
+        if (auto c = candidate(hm.from(h), hm.to(h))) {
+          initial.push_back({c->priority, std::uint32_t(pool_.size())});
+          pool_.push_back(*c);
+        }
       }
-    heap_ = std::priority_queue<Candidate>(std::less<Candidate>(), std::move(initial));
+    heap_ = std::priority_queue<HeapEntry>(std::less<HeapEntry>(), std::move(initial));
   }
 
   DecimateResult run(Progress& progress) {
@@ -165,14 +180,15 @@ class Decimator {
     std::size_t collapses = 0, next_report = 0;
     double err_sum = 0, err_max = 0;
     while (alive_faces_ > target && !heap_.empty()) {
-      const Candidate c = heap_.top();
+      const std::uint32_t slot = heap_.top().slot;
       heap_.pop();
-      if (c.vu != version_[c.u] || c.vv != version_[c.v]) continue;  // stale
-      if (opt_.cost == CollapseCost::Quadric && c.cost > max_cost) break;
-      Index keep, gone;
-      Vec3d pos;
-      double cost;
-      if (!target_of(c.u, c.v, keep, gone, pos, cost)) continue;
+      const Candidate c = pool_[slot];
+      free_.push_back(slot);
+      if (c.vkeep != version_[c.keep] || c.vgone != version_[c.gone]) continue;  // stale
+      if (opt_.cost == CollapseCost::Quadric && c.priority > max_cost) break;
+      const Index keep = c.keep, gone = c.gone;
+      const Vec3d pos = c.pos;
+      const double cost = c.cost;
       if (cost > max_cost) continue;  // (view order: a later, cheaper one may still fit)
       if (!valid(gone, keep, pos)) continue;
       collapse(gone, keep, pos);
@@ -280,7 +296,19 @@ class Decimator {
         ++common;
       }
     if (common != opposite_.size()) return false;
-    // Faces that move must not flip, degenerate or duplicate another face.
+    // With the vertices, the link condition asks the same of edges: a face (gone, o₁, o₂) and
+    // a face (keep, o₁, o₂) would become one face twice (a tetrahedron collapsing).
+    if (opposite_.size() == 2) {
+      const Index a = opposite_[0], b = opposite_[1];
+      auto spans = [&](Index v) {
+        for (Index f : vf_[v])
+          if (has(tri_[f], a) && has(tri_[f], b)) return true;
+        return false;
+      };
+      if (spans(gone) && spans(keep)) return false;
+    }
+    // Faces that move must not flip or degenerate.
+    moved_.clear();
     for (Index moved : {gone, keep})
       for (Index f : vf_[moved]) {
         const auto& t = tri_[f];
@@ -295,50 +323,34 @@ class Decimator {
         const double l0 = n0.norm(), l1 = n1.norm();
         if (!(l1 > 1e-12 * std::max(l0, (after[1] - after[0]).squaredNorm()))) return false;
         if (opt_.prevent_flips && l0 > 0 && n0.dot(n1) < 0.2 * l0 * l1) return false;
-        if (opt_.prevent_flips && !folds_ok(f, gone, keep, pos, n1 / l1)) return false;
-        if (moved == gone) {  // (keep, a, b) must not exist already
-          Index a = kInvalidIndex, b = kInvalidIndex;
-          for (Index w : t)
-            if (w != gone) (a == kInvalidIndex ? a : b) = w;
-          for (Index g : vf_[keep])
-            if (has(tri_[g], a) && has(tri_[g], b)) return false;
-        }
+        // The face's two other vertices, in order after the moving one.
+        int at = 0;
+        while (t[at] != moved) ++at;
+        moved_.push_back({f, t[(at + 1) % 3], t[(at + 2) % 3], n1 / l1, l0 > 0 ? Vec3d(n0 / l0) : Vec3d::Zero()});
       }
-    return true;
+    return !opt_.prevent_flips || folds_ok();
   }
 
-  // After the move, face f (normal n) must not fold back onto a neighbour across one of its
-  // edges: no dihedral sharper than about 135° that was not already there.
-  bool folds_ok(Index f, Index gone, Index keep, const Vec3d& pos, const Vec3d& n) const {
-    auto mapped = [&](Index v) { return v == gone ? keep : v; };
-    auto position = [&](Index v) { return (v == gone || v == keep) ? pos : P_[v]; };
-    auto new_normal = [&](Index g) {
-      const auto& t = tri_[g];
-      return (position(t[1]) - position(t[0])).cross(position(t[2]) - position(t[0])).normalized();
+  // After the move, no moved face may fold back onto a neighbour across one of its edges: no
+  // dihedral sharper than about 135° that was not already there. Across the edges at the
+  // moving vertex lie other moved faces; across the third edge, a face that stays.
+  bool folds_ok() const {
+    auto folds = [](const Vec3d& n_after, const Vec3d& m_after, const Vec3d& n_before, const Vec3d& m_before) {
+      const double after = n_after.dot(m_after);
+      return after < -0.7 && after < n_before.dot(m_before) - 1e-9;
     };
-    auto old_normal = [&](Index g) {
-      const auto& t = tri_[g];
-      return (P_[t[1]] - P_[t[0]]).cross(P_[t[2]] - P_[t[0]]).normalized();
-    };
-    const Vec3d n_old = old_normal(f);
-    const auto& t = tri_[f];
-    for (int k = 0; k < 3; ++k) {
-      const Index a = mapped(t[k]), b = mapped(t[(k + 1) % 3]);
-      auto scan = [&](const std::vector<Index>& faces) {
-        for (Index g : faces) {
-          if (g == f) continue;
-          const auto& u = tri_[g];
-          if (has(u, gone) && has(u, keep)) continue;  // removed by the collapse
-          if (!(mapped(u[0]) == b || mapped(u[1]) == b || mapped(u[2]) == b)) continue;
-          const double after = n.dot(new_normal(g));
-          if (after < -0.7 && after < n_old.dot(old_normal(g)) - 1e-9) return false;
-        }
-        return true;
-      };
-      if (a == keep) {
-        if (!scan(vf_[keep]) || !scan(vf_[gone])) return false;
-      } else if (!scan(vf_[a])) {
-        return false;
+    for (std::size_t i = 0; i < moved_.size(); ++i) {
+      const Moved& f = moved_[i];
+      for (std::size_t j = i + 1; j < moved_.size(); ++j) {
+        const Moved& g = moved_[j];
+        const bool share = f.a == g.a || f.a == g.b || f.b == g.a || f.b == g.b;
+        if (share && folds(f.after, g.after, f.before, g.before)) return false;
+      }
+      for (Index g : vf_[f.a]) {
+        if (g == f.face || !has(tri_[g], f.b)) continue;
+        const auto& u = tri_[g];
+        const Vec3d n = (P_[u[1]] - P_[u[0]]).cross(P_[u[2]] - P_[u[0]]).normalized();
+        if (folds(f.after, n, f.before, n)) return false;
       }
     }
     return true;
@@ -433,16 +445,27 @@ class Decimator {
   }
 
   std::optional<Candidate> candidate(Index u, Index v) const {
-    Index keep, gone;
-    Vec3d pos;
-    double cost;
+    Index keep = u, gone = v;
+    Vec3d pos = Vec3d::Zero();
+    double cost = 0;
     if (!target_of(u, v, keep, gone, pos, cost)) return std::nullopt;
     double priority = std::max(0.0, cost);
     if (opt_.cost == CollapseCost::View) priority = view_priority(gone);
-    return Candidate{priority, u, v, version_[u], version_[v]};
+    return Candidate{priority, cost, pos, keep, gone, version_[keep], version_[gone]};
   }
   void push(Index u, Index v) {
-    if (auto c = candidate(u, v)) heap_.push(*c);
+    const auto c = candidate(u, v);
+    if (!c) return;
+    std::uint32_t slot;
+    if (free_.empty()) {
+      slot = std::uint32_t(pool_.size());
+      pool_.push_back(*c);
+    } else {
+      slot = free_.back();
+      free_.pop_back();
+      pool_[slot] = *c;
+    }
+    heap_.push({c->priority, slot});
   }
 
   // The N output vertices with the largest quadric error, with their quadrics' ellipsoids.
@@ -532,8 +555,15 @@ class Decimator {
   std::vector<Index> tex_, col_, ref_tex_, ref_col_;
   std::vector<Vec2f> tex_values_;
   std::vector<Vec4f> col_values_;
-  std::priority_queue<Candidate> heap_;
+  std::priority_queue<HeapEntry> heap_;
+  std::vector<Candidate> pool_;     // the heap's candidates
+  std::vector<std::uint32_t> free_;  // pool slots popped off the heap, for reuse
   std::vector<Index> opposite_, nkeep_;
+  struct Moved {  // a face the collapse moves: its other vertices, unit normals after and before
+    Index face, a, b;
+    Vec3d after, before;
+  };
+  std::vector<Moved> moved_;
   double max_eye_ = 0, max_len_ = 0;
   std::vector<std::uint32_t> mark_, seen_;  // per-vertex stamps for the link condition
   std::uint32_t stamp_ = 0;
