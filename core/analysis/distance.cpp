@@ -222,9 +222,9 @@ double WindingNumber::operator()(const Vec3d& p) const {
   return omega / (4 * std::numbers::pi);
 }
 
-double WindingNumber::distance(const Vec3d& p) const {
-  double best2 = std::numeric_limits<double>::infinity();
-  if (nodes_.empty()) return best2;
+double WindingNumber::distance(const Vec3d& p, double limit) const {
+  double best2 = limit * limit;
+  if (nodes_.empty()) return limit;
   auto box_distance2 = [&p](const Node& n) { return (p - p.cwiseMax(n.lo).cwiseMin(n.hi)).squaredNorm(); };
   // Depth first, the nearer child first, pruning boxes farther than the best so far.
   std::pair<std::uint32_t, double> stack[128];

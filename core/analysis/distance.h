@@ -2,6 +2,7 @@
 // Distances between surfaces: the closest point on a triangle mesh to a query point, with a
 // uniform grid over the triangles, and a sampled symmetric Hausdorff / RMS distance.
 
+#include <limits>
 #include <vector>
 
 #include "core/mesh/mesh.h"
@@ -43,8 +44,9 @@ class WindingNumber {
  public:
   explicit WindingNumber(const std::vector<std::array<Vec3d, 3>>& triangles, double beta = 2.0);
   double operator()(const Vec3d& p) const;
-  //! The exact distance from p to the nearest triangle (infinity without triangles).
-  double distance(const Vec3d& p) const;
+  //! The exact distance from p to the nearest triangle (infinity without triangles), or
+  //! `limit` when none is nearer than that (the search skips what lies beyond it).
+  double distance(const Vec3d& p, double limit = std::numeric_limits<double>::infinity()) const;
 
  private:
   struct Node {

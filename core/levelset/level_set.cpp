@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <unordered_map>
 
 #include "core/analysis/analyze.h"
 #include "core/analysis/distance.h"
@@ -60,6 +61,25 @@ class SampleCache {
   std::array<int, 3> nb_;
   std::vector<std::atomic<float*>> blocks_;
 };
+
+// Whether the faces' edges cancel as a chain: each edge used as often from u to v as from v
+// to u (closed, consistently oriented; non-manifold edges allowed). Then the winding number
+// is an integer off the surface, constant between crossings.
+bool is_closed_cycle(const Mesh& mesh) {
+  std::unordered_map<std::uint64_t, int> balance;
+  balance.reserve(2 * mesh.corners.size());
+  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+    const auto c = mesh.face(f);
+    for (std::size_t k = 0; k < c.size(); ++k) {
+      const Index u = c[k], v = c[(k + 1) % c.size()];
+      if (u == v) continue;
+      balance[std::uint64_t(std::min(u, v)) << 32 | std::max(u, v)] += u < v ? 1 : -1;
+    }
+  }
+  for (const auto& [edge, count] : balance)
+    if (count != 0) return false;
+  return !balance.empty();
+}
 
 }  // namespace
 
@@ -181,7 +201,7 @@ double LevelSet::step(F&& update) {
   // One pass: the update, clamped to the band, and how far the zero set moved (the largest
   // change next to it).
   spare_.resize(data_.size());
-  const float near = float(1.5 * grid_.spacing);
+  const float close = float(1.5 * grid_.spacing);
   const float bound = dense() ? std::numeric_limits<float>::infinity() : background_;
   const long n = long(blocks_.size());
   float most = 0;
@@ -194,9 +214,9 @@ double LevelSet::step(F&& update) {
         for (int x = 0; x < kBlock; ++x) {
           const std::size_t slot = base + std::size_t((z * kBlock + y) * kBlock + x);
           const float old = data_[slot];
-          const float v = std::clamp(float(update(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, old)), -bound, bound);
+          const float v = std::clamp(float(update(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, old, slot)), -bound, bound);
           spare_[slot] = v;
-          if (std::abs(old) < near) most = std::max(most, std::abs(v - old));
+          if (std::abs(old) < close) most = std::max(most, std::abs(v - old));
         }
   }
   std::swap(data_, spare_);
@@ -294,9 +314,9 @@ void LevelSet::set_from(const implicit::Node& field, Progress& progress) {
         for (int bi = 0; bi < nb_[0]; ++bi) {
           const std::size_t b = block_index(bi, bj, bk);
           double v = 0;
-          const bool near = may_hold_surface(field, bi, bj, bk, v);
+          const bool holds = may_hold_surface(field, bi, bj, bk, v);
           sign_[b] = v < 0 ? -1 : 1;
-          if (!near) continue;
+          if (!holds) continue;
           table_[b] = std::int32_t(blocks_.size());
           blocks_.push_back({bi, bj, bk});
         }
@@ -318,15 +338,15 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
   // Blocks within the band of the surface, by the distance at their centre.
   const double half_diagonal = 0.5 * (kBlock - 1) * h * std::sqrt(3.0);
   const long nblocks = long(table_.size());
-  std::vector<char> near(table_.size(), 1);
+  std::vector<char> in_band(table_.size(), 1);
   std::vector<std::int8_t> side(table_.size(), 1);
   progress.update("distance", 0);
 #pragma omp parallel for schedule(dynamic, 16)
   for (long b = 0; b < nblocks; ++b) {
     const int bi = int(b % nb_[0]), bj = int(b / nb_[0] % nb_[1]), bk = int(b / (long(nb_[0]) * nb_[1]));
     const Vec3d c = grid_.point(bi * kBlock, bj * kBlock, bk * kBlock) + Vec3d::Constant(0.5 * (kBlock - 1) * h);
-    near[std::size_t(b)] = dense() || winding.distance(c) <= half_diagonal + background_;
-    if (!near[std::size_t(b)]) side[std::size_t(b)] = winding(c) > 0.5 ? -1 : 1;
+    in_band[std::size_t(b)] = dense() || winding.distance(c, 2 * (half_diagonal + background_)) <= half_diagonal + background_;
+    if (!in_band[std::size_t(b)]) side[std::size_t(b)] = winding(c) > 0.5 ? -1 : 1;
   }
   progress.update("distance", 0.1);
   if (!dense()) {
@@ -337,7 +357,7 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
         for (int bi = 0; bi < nb_[0]; ++bi) {
           const std::size_t b = block_index(bi, bj, bk);
           sign_[b] = side[b];
-          if (!near[b]) continue;
+          if (!in_band[b]) continue;
           table_[b] = std::int32_t(blocks_.size());
           blocks_.push_back({bi, bj, bk});
         }
@@ -345,7 +365,16 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
   }
   // Exact distances, signed by the winding number, block by block (a dense grid's out to 3
   // blocks, and that distance beyond).
+  //
+  // A closed surface's winding number is constant off the surface: two neighbouring samples,
+  // h apart, share it when either is farther than h from every triangle (the segment between
+  // them stays in that sample's empty ball). So on a closed mesh the sign is evaluated once
+  // per region of the block and spread to the neighbours that rule allows: only the samples
+  // within a voxel of the surface need their own. An open mesh (the bunny's holes) has a
+  // winding number that varies off the surface, across the holes: every sample gets its own.
+  const bool closed = is_closed_cycle(mesh);
   const double reach = dense() ? 3 * kBlock * h : double(background_);
+  const double spread = h * (1 + 1e-9);
   const long n = long(blocks_.size());
   std::atomic<long> done{0};
   std::atomic<bool> stop{false};
@@ -353,13 +382,32 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
   for (long s = 0; s < n; ++s) {
     if (stop.load(std::memory_order_relaxed)) continue;
     const auto [bi, bj, bk] = blocks_[std::size_t(s)];
-    for (int z = 0; z < kBlock; ++z)
-      for (int y = 0; y < kBlock; ++y)
-        for (int x = 0; x < kBlock; ++x) {
-          const Vec3d p = grid_.point(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z);
-          const double d = std::min(winding.distance(p), reach);
-          data_[std::size_t(s) * kBlockVoxels + (z * kBlock + y) * kBlock + x] = float(winding(p) > 0.5 ? -d : d);
-        }
+    auto point = [&, bi = bi, bj = bj, bk = bk](int q) {
+      return grid_.point(bi * kBlock + (q & 7), bj * kBlock + (q >> 3 & 7), bk * kBlock + (q >> 6));
+    };
+    double dist[kBlockVoxels];
+    std::int8_t side[kBlockVoxels] = {};
+    for (int q = 0; q < kBlockVoxels; ++q) dist[q] = winding.distance(point(q), reach);
+    int stack[kBlockVoxels];
+    for (int q = 0; q < kBlockVoxels; ++q) {
+      if (side[q] != 0) continue;
+      side[q] = winding(point(q)) > 0.5 ? -1 : 1;
+      if (!closed) continue;
+      int top = 0;
+      stack[top++] = q;
+      while (top > 0) {
+        const int a = stack[--top];
+        const int x = a & 7, y = a >> 3 & 7, z = a >> 6;
+        const int nbr[6] = {x > 0 ? a - 1 : -1, x < 7 ? a + 1 : -1, y > 0 ? a - 8 : -1, y < 7 ? a + 8 : -1, z > 0 ? a - 64 : -1, z < 7 ? a + 64 : -1};
+        for (int b : nbr)
+          if (b >= 0 && side[b] == 0 && (dist[a] > spread || dist[b] > spread)) {
+            side[b] = side[a];
+            stack[top++] = b;
+          }
+      }
+    }
+    float* out = &data_[std::size_t(s) * kBlockVoxels];
+    for (int q = 0; q < kBlockVoxels; ++q) out[q] = float(side[q] * dist[q]);
     const long k = ++done;
     if (k % 64 == 0 && progress.cancelled()) stop = true;
   }
@@ -389,7 +437,7 @@ void LevelSet::csg(Csg op, const implicit::Node& field, Progress& progress) {
           }
         }
   }
-  step([&](int i, int j, int k, float phi) {
+  step([&](int i, int j, int k, float phi, std::size_t) {
     const double f = field.value(grid_.point(i, j, k));
     return op == Csg::Union ? std::min<double>(phi, f) : op == Csg::Intersection ? std::max<double>(phi, f) : std::max<double>(phi, -f);
   });
@@ -409,19 +457,19 @@ void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcel
   pinned.assign(data_.size(), std::numeric_limits<float>::quiet_NaN());
   for_each_active([&](int i, int j, int k, std::size_t slot) {
     const double p = phi0[slot];
-    const float nbr[6] = {neighbour<0, -1>(i, j, k, slot), neighbour<0, 1>(i, j, k, slot), neighbour<1, -1>(i, j, k, slot),
-                          neighbour<1, 1>(i, j, k, slot),  neighbour<2, -1>(i, j, k, slot), neighbour<2, 1>(i, j, k, slot)};
-    const float far[6] = {neighbour<0, -2>(i, j, k, slot), neighbour<0, 2>(i, j, k, slot), neighbour<1, -2>(i, j, k, slot),
-                          neighbour<1, 2>(i, j, k, slot),  neighbour<2, -2>(i, j, k, slot), neighbour<2, 2>(i, j, k, slot)};
+    const float nbr[6] = {near<-1, 0, 0>(i, j, k, slot), near<1, 0, 0>(i, j, k, slot), near<0, -1, 0>(i, j, k, slot),
+                          near<0, 1, 0>(i, j, k, slot),  near<0, 0, -1>(i, j, k, slot), near<0, 0, 1>(i, j, k, slot)};
+    const float far[6] = {near<-2, 0, 0>(i, j, k, slot), near<2, 0, 0>(i, j, k, slot), near<0, -2, 0>(i, j, k, slot),
+                          near<0, 2, 0>(i, j, k, slot),  near<0, 0, -2>(i, j, k, slot), near<0, 0, 2>(i, j, k, slot)};
     bool crossing = p == 0;
     for (float q : nbr) crossing |= (q < 0) != (p < 0);
     if (!subcell && std::abs(p) < 2 * h) {
       // Upkeep: the samples within two voxels of a sign change stay as they are. (Not every
       // |φ| < 2h: where φ has flattened out with no zero set near, it must become a
       // distance again, or the flat region would pass for the surface's neighbourhood.)
-      bool near = crossing;
-      for (float q : far) near |= (q < 0) != (p < 0);
-      if (near) {
+      bool close = crossing;
+      for (float q : far) close |= (q < 0) != (p < 0);
+      if (close) {
         pinned[slot] = float(p);
         return;
       }
@@ -464,8 +512,8 @@ double LevelSet::reinit_update(int i, int j, int k, std::size_t slot) const {
   const float pin = reinit_pinned_[slot];
   if (!std::isnan(pin)) return c - 0.45 * ((s < 0 ? -1 : 1) * std::abs(c) - pin);
   // (Godunov's |∇φ| is homogeneous: the differences are divided by h once, at the end.)
-  const double a[3] = {c - neighbour<0, -1>(i, j, k, slot), c - neighbour<1, -1>(i, j, k, slot), c - neighbour<2, -1>(i, j, k, slot)};
-  const double b[3] = {neighbour<0, 1>(i, j, k, slot) - c, neighbour<1, 1>(i, j, k, slot) - c, neighbour<2, 1>(i, j, k, slot) - c};
+  const double a[3] = {c - near<-1, 0, 0>(i, j, k, slot), c - near<0, -1, 0>(i, j, k, slot), c - near<0, 0, -1>(i, j, k, slot)};
+  const double b[3] = {near<1, 0, 0>(i, j, k, slot) - c, near<0, 1, 0>(i, j, k, slot) - c, near<0, 0, 1>(i, j, k, slot) - c};
   return c - dt * s * (godunov(a, b, s > 0) / h - 1);
 }
 
@@ -504,10 +552,10 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
   const int steps = int(std::ceil(std::abs(distance) / (0.45 * h)));
   const double dt = std::abs(distance) / steps;  // speed 1: CFL dt ≤ 0.45 h
   run_steps(steps, motion_budget(), outward ? "dilate" : "erode", progress, [&] {
-    const double moved = step([&](int i, int j, int k, float phi) {
+    const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
       const double c = phi;
-      const double a[3] = {(c - at(i - 1, j, k)) / h, (c - at(i, j - 1, k)) / h, (c - at(i, j, k - 1)) / h};
-      const double b[3] = {(at(i + 1, j, k) - c) / h, (at(i, j + 1, k) - c) / h, (at(i, j, k + 1) - c) / h};
+      const double a[3] = {(c - near<-1, 0, 0>(i, j, k, slot)) / h, (c - near<0, -1, 0>(i, j, k, slot)) / h, (c - near<0, 0, -1>(i, j, k, slot)) / h};
+      const double b[3] = {(near<1, 0, 0>(i, j, k, slot) - c) / h, (near<0, 1, 0>(i, j, k, slot) - c) / h, (near<0, 0, 1>(i, j, k, slot) - c) / h};
       return outward ? c - dt * godunov(a, b, true) : c + dt * godunov(a, b, false);
     });
     return moved;
@@ -523,12 +571,12 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
   const double dt = time / steps;
   SampleCache target_at(target, grid_, nb_);
   run_steps(steps, motion_budget(), "morph", progress, [&] {
-    const double moved = step([&](int i, int j, int k, float phi) {
+    const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
       const double f = -std::clamp(target_at(i, j, k) / ramp, -1.0, 1.0);
       if (f == 0) return double(phi);
       const double c = phi;
-      const double a[3] = {(c - at(i - 1, j, k)) / h, (c - at(i, j - 1, k)) / h, (c - at(i, j, k - 1)) / h};
-      const double b[3] = {(at(i + 1, j, k) - c) / h, (at(i, j + 1, k) - c) / h, (at(i, j, k + 1) - c) / h};
+      const double a[3] = {(c - near<-1, 0, 0>(i, j, k, slot)) / h, (c - near<0, -1, 0>(i, j, k, slot)) / h, (c - near<0, 0, -1>(i, j, k, slot)) / h};
+      const double b[3] = {(near<1, 0, 0>(i, j, k, slot) - c) / h, (near<0, 1, 0>(i, j, k, slot) - c) / h, (near<0, 0, 1>(i, j, k, slot) - c) / h};
       return c - dt * (f > 0 ? f * godunov(a, b, true) : f * godunov(a, b, false));
     });
     return moved;
@@ -546,15 +594,15 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
     dt = time / steps;
   }
   run_steps(steps, motion_budget(), "smooth", progress, [&] {
-    const double moved = step([&](int i, int j, int k, float phi) {
+    const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
       const double c = phi;
-      const double xm = at(i - 1, j, k), xp = at(i + 1, j, k), ym = at(i, j - 1, k), yp = at(i, j + 1, k);
-      const double zm = at(i, j, k - 1), zp = at(i, j, k + 1);
+      const double xm = near<-1, 0, 0>(i, j, k, slot), xp = near<1, 0, 0>(i, j, k, slot), ym = near<0, -1, 0>(i, j, k, slot), yp = near<0, 1, 0>(i, j, k, slot);
+      const double zm = near<0, 0, -1>(i, j, k, slot), zp = near<0, 0, 1>(i, j, k, slot);
       const double px = (xp - xm) / (2 * h), py = (yp - ym) / (2 * h), pz = (zp - zm) / (2 * h);
       const double pxx = (xp - 2 * c + xm) / (h * h), pyy = (yp - 2 * c + ym) / (h * h), pzz = (zp - 2 * c + zm) / (h * h);
-      const double pxy = (at(i + 1, j + 1, k) - at(i + 1, j - 1, k) - at(i - 1, j + 1, k) + at(i - 1, j - 1, k)) / (4 * h * h);
-      const double pxz = (at(i + 1, j, k + 1) - at(i + 1, j, k - 1) - at(i - 1, j, k + 1) + at(i - 1, j, k - 1)) / (4 * h * h);
-      const double pyz = (at(i, j + 1, k + 1) - at(i, j + 1, k - 1) - at(i, j - 1, k + 1) + at(i, j - 1, k - 1)) / (4 * h * h);
+      const double pxy = (near<1, 1, 0>(i, j, k, slot) - near<1, -1, 0>(i, j, k, slot) - near<-1, 1, 0>(i, j, k, slot) + near<-1, -1, 0>(i, j, k, slot)) / (4 * h * h);
+      const double pxz = (near<1, 0, 1>(i, j, k, slot) - near<1, 0, -1>(i, j, k, slot) - near<-1, 0, 1>(i, j, k, slot) + near<-1, 0, -1>(i, j, k, slot)) / (4 * h * h);
+      const double pyz = (near<0, 1, 1>(i, j, k, slot) - near<0, 1, -1>(i, j, k, slot) - near<0, -1, 1>(i, j, k, slot) + near<0, -1, -1>(i, j, k, slot)) / (4 * h * h);
       const double g2 = px * px + py * py + pz * pz;
       if (g2 < 1e-12) return c;
       // κ|∇φ| with κ = ∇·(∇φ/|∇φ|), the sum of the principal curvatures.
@@ -590,7 +638,7 @@ LevelSet::StepReport LevelSet::advect(const std::function<Vec3d(const Vec3d&)>& 
 
 double LevelSet::advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic,
                              const std::function<Vec3d(int, int, int)>* at_sample) {
-  return step([&](int i, int j, int k, float) {
+  return step([&](int i, int j, int k, float, std::size_t) {
     const Vec3d x = grid_.point(i, j, k);
     const Vec3d mid = x - 0.5 * dt * (at_sample ? (*at_sample)(i, j, k) : velocity(x));
     const Vec3d from = x - dt * velocity(mid);
@@ -688,7 +736,7 @@ double LevelSet::volume() const {
 
 double LevelSet::gradient_error() const {
   const double h = grid_.spacing;
-  const double near = (dense() ? 3 : band_ - 1) * h;
+  const double within = (dense() ? 3 : band_ - 1) * h;
   double sum = 0;
   std::uint64_t count = 0;
   const long n = long(blocks_.size());
@@ -700,10 +748,11 @@ double LevelSet::gradient_error() const {
         for (int x = 0; x < kBlock; ++x) {
           const int i = bi * kBlock + x, j = bj * kBlock + y, k = bk * kBlock + z;
           if (i < 1 || j < 1 || k < 1 || i >= grid_.samples[0] - 1 || j >= grid_.samples[1] - 1 || k >= grid_.samples[2] - 1) continue;
-          if (std::abs(data_[std::size_t(s) * kBlockVoxels + (z * kBlock + y) * kBlock + x]) >= near) continue;
-          const double gx = (at(i + 1, j, k) - at(i - 1, j, k)) / (2 * h);
-          const double gy = (at(i, j + 1, k) - at(i, j - 1, k)) / (2 * h);
-          const double gz = (at(i, j, k + 1) - at(i, j, k - 1)) / (2 * h);
+          const std::size_t slot = std::size_t(s) * kBlockVoxels + std::size_t((z * kBlock + y) * kBlock + x);
+          if (std::abs(data_[slot]) >= within) continue;
+          const double gx = (near<1, 0, 0>(i, j, k, slot) - near<-1, 0, 0>(i, j, k, slot)) / (2 * h);
+          const double gy = (near<0, 1, 0>(i, j, k, slot) - near<0, -1, 0>(i, j, k, slot)) / (2 * h);
+          const double gz = (near<0, 0, 1>(i, j, k, slot) - near<0, 0, -1>(i, j, k, slot)) / (2 * h);
           sum += std::abs(std::sqrt(gx * gx + gy * gy + gz * gz) - 1);
           ++count;
         }

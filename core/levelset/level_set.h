@@ -141,21 +141,23 @@ class LevelSet {
     const std::int32_t slot = table_[b];
     return slot < 0 ? sign_[b] * background_ : data_[std::size_t(slot) * kBlockVoxels + local];
   }
-  //! φ at sample (i, j, k) + off along `axis`, for the active sample (i, j, k) in `slot`:
-  //! read in place when the neighbour is in the same block and the grid, else by at().
-  template <int axis, int off>
-  float neighbour(int i, int j, int k, std::size_t slot) const {
-    const int c = axis == 0 ? i : axis == 1 ? j : k;
-    const int l = int(slot >> (3 * axis)) & 7;
-    constexpr std::ptrdiff_t stride = axis == 0 ? 1 : axis == 1 ? kBlock : kBlock * kBlock;
-    if (l + off >= 0 && l + off < kBlock && c + off >= 0 && c + off < grid_.samples[axis])
-      return data_[std::size_t(std::ptrdiff_t(slot) + off * stride)];
-    return axis == 0 ? at(i + off, j, k) : axis == 1 ? at(i, j + off, k) : at(i, j, k + off);
+  //! φ at sample (i + dx, j + dy, k + dz), for the active sample (i, j, k) in `slot`: read
+  //! in place when the neighbour is in the same block and the grid, else by at().
+  template <int dx, int dy, int dz>
+  float near(int i, int j, int k, std::size_t slot) const {
+    const int l = int(slot & (kBlockVoxels - 1));
+    const int lx = l & 7, ly = l >> 3 & 7, lz = l >> 6;
+    if (lx + dx >= 0 && lx + dx < kBlock && ly + dy >= 0 && ly + dy < kBlock && lz + dz >= 0 && lz + dz < kBlock &&
+        i + dx >= 0 && i + dx < grid_.samples[0] && j + dy >= 0 && j + dy < grid_.samples[1] && k + dz >= 0 &&
+        k + dz < grid_.samples[2])
+      return data_[std::size_t(std::ptrdiff_t(slot) + dx + kBlock * dy + kBlock * kBlock * dz)];
+    return at(i + dx, j + dy, k + dz);
   }
   //! Runs f(i, j, k, slot) for every active sample, blocks in parallel.
   template <class F> void for_each_active(F&& f) const;
   //! One explicit step computed from the current values into the spare buffer (clamped to
-  //! the band), then swapped; returns how far the zero set moved at most.
+  //! the band), then swapped; returns how far the zero set moved at most. `update(i, j, k,
+  //! φ, slot)` gives a sample's new value.
   template <class F> double step(F&& update);
   //! One semi-Lagrangian step (RK2 backtrace, tricubic or trilinear); returns the front's motion.
   double advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic = true,
