@@ -25,6 +25,7 @@
 #include <functional>
 #include <string>
 
+#include "bench/peer_meshes.h"
 #include "bench/timing.h"
 #include "core/analysis/distance.h"
 #include "core/io/mesh_io.h"
@@ -34,6 +35,8 @@
 
 using namespace facet;
 using facet::bench::best_seconds;
+using facet::bench::to_openmesh;
+using facet::bench::to_surface_mesh;
 
 namespace {
 
@@ -67,25 +70,13 @@ Run run_meshopt(const Mesh& in, double ratio, int reps) {
 
 using OM = OpenMesh::TriMesh_ArrayKernelT<>;
 
-OM to_openmesh(const Mesh& in) {
-  OM om;
-  std::vector<OM::VertexHandle> vh;
-  vh.reserve(in.num_vertices());
-  for (const auto& p : in.positions) vh.push_back(om.add_vertex(OM::Point(p.x(), p.y(), p.z())));
-  for (std::size_t f = 0; f < in.num_faces(); ++f) {
-    const auto c = in.face(f);
-    om.add_face(vh[c[0]], vh[c[1]], vh[c[2]]);  // (refuses complex edges, as OpenMesh does)
-  }
-  return om;
-}
-
 Run run_openmesh(const Mesh& in, double ratio, int reps) {
   const std::size_t target = static_cast<std::size_t>(std::llround(ratio * double(in.num_faces())));
   Run r;
   OM result;
   r.seconds = 1e30;
   for (int i = 0; i < reps; ++i) {
-    OM om = to_openmesh(in);
+    OM om = to_openmesh<OM>(in);
     const auto t0 = std::chrono::steady_clock::now();
     {
       OpenMesh::Decimater::DecimaterT<OM> dec(om);
@@ -121,14 +112,7 @@ Run run_cgal(const Mesh& in, double ratio, int reps) {
   SM result;
   r.seconds = 1e30;
   for (int i = 0; i < reps; ++i) {
-    SM sm;
-    std::vector<SM::Vertex_index> vh;
-    vh.reserve(in.num_vertices());
-    for (const auto& p : in.positions) vh.push_back(sm.add_vertex(K::Point_3(p.x(), p.y(), p.z())));
-    for (std::size_t f = 0; f < in.num_faces(); ++f) {
-      const auto c = in.face(f);
-      sm.add_face(vh[c[0]], vh[c[1]], vh[c[2]]);
-    }
+    SM sm = to_surface_mesh<SM>(in);
     const auto t0 = std::chrono::steady_clock::now();
     {
       // (The stop predicate counts edges: their ratio is the faces' on a closed mesh.)

@@ -21,6 +21,7 @@
 #include <numbers>
 #include <string>
 
+#include "bench/peer_meshes.h"
 #include "bench/timing.h"
 #include "core/io/mesh_io.h"
 #include "core/mesh/progress.h"
@@ -30,6 +31,8 @@
 
 using namespace facet;
 using facet::bench::best_seconds;
+using facet::bench::to_openmesh;
+using facet::bench::to_surface_mesh;
 
 namespace {
 
@@ -44,21 +47,6 @@ std::size_t run_osd(const Mesh& mesh, bool loop, int levels) {
   desc.vertIndicesPerFace = reinterpret_cast<const int*>(mesh.corners.data());
   const auto r = reference::osd_refine<float>(desc, loop ? Sdc::SCHEME_LOOP : Sdc::SCHEME_CATMARK, levels, mesh);
   return r.refiner->GetLevel(levels).GetNumFaces();
-}
-
-template <class OM>
-OM to_openmesh(const Mesh& mesh) {
-  OM om;
-  std::vector<typename OM::VertexHandle> vh;
-  vh.reserve(mesh.num_vertices());
-  for (const auto& p : mesh.positions) vh.push_back(om.add_vertex(typename OM::Point(p.x(), p.y(), p.z())));
-  std::vector<typename OM::VertexHandle> face;
-  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
-    face.clear();
-    for (Index v : mesh.face(f)) face.push_back(vh[v]);
-    om.add_face(face);
-  }
-  return om;
 }
 
 std::size_t run_openmesh(const Mesh& mesh, bool loop, int levels) {
@@ -81,16 +69,7 @@ std::size_t run_openmesh(const Mesh& mesh, bool loop, int levels) {
 std::size_t run_cgal(const Mesh& mesh, bool loop, int levels) {
   using K = CGAL::Simple_cartesian<double>;
   using SM = CGAL::Surface_mesh<K::Point_3>;
-  SM sm;
-  std::vector<SM::Vertex_index> vh;
-  vh.reserve(mesh.num_vertices());
-  for (const auto& p : mesh.positions) vh.push_back(sm.add_vertex(K::Point_3(p.x(), p.y(), p.z())));
-  std::vector<SM::Vertex_index> face;
-  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
-    face.clear();
-    for (Index v : mesh.face(f)) face.push_back(vh[v]);
-    sm.add_face(face);
-  }
+  SM sm = to_surface_mesh<SM>(mesh);
   namespace params = CGAL::parameters;
   if (loop)
     CGAL::Subdivision_method_3::Loop_subdivision(sm, params::number_of_iterations(levels));
