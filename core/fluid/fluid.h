@@ -131,7 +131,7 @@ class Simulation {
     return (std::size_t(k) * d[1] + j) * d[0] + i;
   }
   double interpolate(int axis, const Vec3d& p) const;
-  //! Component `axis` trilinear from face (c) with weights t per axis.
+  //! Component `axis` at the point between faces c and c + 1 (per axis) with weights t.
   double trilinear(int axis, const int c[3], const double t[3]) const;
   //! The face (component `a`, index i, j, k) belongs to a fluid cell on either side.
   bool fluid_face(int a, int i, int j, int k) const;
