@@ -115,11 +115,20 @@ int main(int argc, char** argv) {
         auto copy = vdb->deepCopy();
         auto target = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(float(radius), openvdb::Vec3f(float(centre.x()), float(centre.y()), float(centre.z())), float(h), 3.0f);
         openvdb::tools::LevelSetMorphing<openvdb::FloatGrid> morph(*copy, *target);
-        const double peer = seconds([&] { morph.advect(0, 2 * h); });
+        std::size_t peer_steps = 0;
+        const double peer = seconds([&] { peer_steps = morph.advect(0, 2 * h); });
         levelset::LevelSet mine = ls;
         const auto sphere = implicit::sphere(centre, radius);
-        const double ours = seconds([&] { mine.morph(*sphere, 2 * h, p); });
+        levelset::LevelSet::StepReport mine_steps;
+        const double ours = seconds([&] { mine_steps = mine.morph(*sphere, 2 * h, p); });
         row("morph toward a sphere, 2 voxels", ours, peer);
+        // The two do not do the same work for the same time: OpenVDB's speed is φ_source −
+        // φ_target in model units, so a time of 2h moves its front by a small part of a
+        // voxel in few steps, where Facet's speed is clamped to 1 and moves it up to 2
+        // voxels. Per step, then, each with its own count (and Facet's band upkeep in its).
+        char label[128];
+        std::snprintf(label, sizeof label, "morph, per step (Facet %d steps, OpenVDB %zu)", mine_steps.steps, peer_steps);
+        row(label, ours / std::max(1, mine_steps.steps), peer / double(std::max<std::size_t>(1, peer_steps)));
       }
     }
   }
