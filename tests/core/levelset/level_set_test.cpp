@@ -244,27 +244,33 @@ implicit::Grid padded_grid(const Mesh& mesh, double pad, int resolution) {
 }
 
 TEST(LevelSet, MeshSignedDistanceMatchesBruteForce) {
-  // eight.off: closed, genus 2. Every band sample is the exact distance with the right side.
+  // eight.off: closed, genus 2. Every band sample is the exact distance with the right side,
+  // and every sample beyond the band is on the right side (on a closed mesh the sides spread
+  // from a few winding-number evaluations per block: this checks that against every sample's own).
   const Mesh mesh = io::read_mesh_file(testing::data_path("eight.off"));
   const implicit::Grid g = padded_grid(mesh, 0.15, 48);
   LevelSet ls(g, 3);
   Progress p;
   ls.set_from_mesh(mesh, p);
   const auto triangles = triangle_soup(mesh);
-  int checked = 0, inside = 0;
+  int checked = 0, inside = 0, beyond = 0;
   for (int k = 0; k < g.samples[2]; k += 3)
     for (int j = 0; j < g.samples[1]; j += 2)
       for (int i = 0; i < g.samples[0]; i += 2) {
         const double phi = ls.at(i, j, k);
-        if (std::abs(phi) >= 0.99 * ls.background()) continue;  // outside the band: its sign only
         const auto [d, w] = brute_force(triangles, g.point(i, j, k));
+        ASSERT_EQ(phi < 0, w > 0.5) << "winding number " << w << " at " << i << " " << j << " " << k;
+        if (std::abs(phi) >= 0.99 * ls.background()) {  // outside the band: its side only
+          ++beyond;
+          continue;
+        }
         ASSERT_NEAR(std::abs(phi), d, 1e-5 * g.spacing + 1e-6 * d) << i << " " << j << " " << k;
-        ASSERT_EQ(phi < 0, w > 0.5) << "winding number " << w;
         ++checked;
         inside += phi < 0;
       }
   EXPECT_GT(checked, 500);
   EXPECT_GT(inside, 100);
+  EXPECT_GT(beyond, 1000);
   // The zero set is the surface: genus 2 and closed.
   const AnalysisReport r = report_of(mesh_of(ls));
   EXPECT_EQ(r.genus.value_or(-1), 2);
