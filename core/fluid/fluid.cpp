@@ -173,6 +173,11 @@ Vec3d Simulation::velocity(const Vec3d& p) const {
   return v;
 }
 
+Vec3d Simulation::centre_velocity(int i, int j, int k) const {
+  return {0.5 * (face(0, i, j, k) + face(0, i + 1, j, k)), 0.5 * (face(1, i, j, k) + face(1, i, j + 1, k)),
+          0.5 * (face(2, i, j, k) + face(2, i, j, k + 1))};
+}
+
 Vec3d Simulation::face_velocity(int a, int i, int j, int k) const {
   // Its own component, and each other one as the mean of the four faces around (exactly what
   // trilinear interpolation gives there, with the same clamping at the walls).
@@ -220,9 +225,7 @@ double Simulation::max_fluid_speed() const {
     for (int j = 0; j < n_[1]; ++j)
       for (int i = 0; i < n_[0]; ++i)
         if (type_[cell(i, j, k)] == kFluid) {
-          const Vec3d c(0.5 * (face(0, i, j, k) + face(0, i + 1, j, k)), 0.5 * (face(1, i, j, k) + face(1, i, j + 1, k)),
-                        0.5 * (face(2, i, j, k) + face(2, i, j, k + 1)));
-          most = std::max(most, c.norm());
+          most = std::max(most, centre_velocity(i, j, k).norm());
         }
   return most;
 }
@@ -664,8 +667,7 @@ void Simulation::substep(double dt, Progress& progress, FrameReport* report) {
   // is the mean of each axis's two faces: what trilinear interpolation gives there, cheaper.)
   const std::function<Vec3d(int, int, int)> at_centre = [this](int i, int j, int k) {
     if (i >= n_[0] || j >= n_[1] || k >= n_[2]) return velocity(origin_ + h_ * Vec3d(i + 0.5, j + 0.5, k + 0.5));
-    return Vec3d(0.5 * (face(0, i, j, k) + face(0, i + 1, j, k)), 0.5 * (face(1, i, j, k) + face(1, i, j + 1, k)),
-                 0.5 * (face(2, i, j, k) + face(2, i, j, k + 1)));
+    return centre_velocity(i, j, k);
   };
   phi_.advect_step([this](const Vec3d& p) { return velocity(p); }, max_speed_bound(), dt, progress, settings_.cubic_surface,
                    &at_centre);

@@ -110,6 +110,8 @@ class Simulation {
   Vec3d velocity(const Vec3d& p) const;
   //! The same at the centre of face (component a; i, j, k), from the faces around it.
   Vec3d face_velocity(int a, int i, int j, int k) const;
+  //! The same at the centre of cell (i, j, k): each component the mean of its two faces.
+  Vec3d centre_velocity(int i, int j, int k) const;
   //! Largest speed over the faces of fluid cells.
   double max_fluid_speed() const;
   //! Whether every velocity and φ value is finite.

@@ -16,7 +16,8 @@ namespace facet::levelset {
 namespace {
 
 // Godunov's upwind |∇φ| from backward (a) and forward (b) differences on each axis, for a
-// front moving outward (φ decreasing, `outward`) or inward.
+// front moving outward (φ decreasing, `outward`) or inward. It is homogeneous: differences
+// of φ, undivided, give h·|∇φ|.
 inline double godunov(const double a[3], const double b[3], bool outward) {
   double s = 0;
   for (int d = 0; d < 3; ++d) {
@@ -119,32 +120,27 @@ double LevelSet::sample(const Vec3d& p) const {
     c[d] = std::min(int(x), grid_.samples[d] - 2);
     t[d] = x - c[d];
   }
+  // The eight corners (x fastest): read in place when they share a block (49 times in 64
+  // for a point anywhere), else one by one.
+  float v[8];
   if ((c[0] & 7) < 7 && (c[1] & 7) < 7 && (c[2] & 7) < 7) {
-    // All eight in one block (49 times in 64 when the point is anywhere).
     const std::size_t b = block_index(c[0] >> 3, c[1] >> 3, c[2] >> 3);
-    const int l = local_index(c[0], c[1], c[2]);
     const std::int32_t slot = table_[b];
-    float v[8];
     if (slot < 0) {
       std::fill(v, v + 8, sign_[b] * background_);
     } else {
-      const float* d = &data_[std::size_t(slot) * kBlockVoxels + std::size_t(l)];
+      const float* d = &data_[std::size_t(slot) * kBlockVoxels + std::size_t(local_index(c[0], c[1], c[2]))];
       constexpr int off[8] = {0, 1, kBlock, kBlock + 1, kBlock * kBlock, kBlock * kBlock + 1, kBlock * kBlock + kBlock,
                               kBlock * kBlock + kBlock + 1};
       for (int q = 0; q < 8; ++q) v[q] = d[off[q]];
     }
-    const double x00 = v[0] + t[0] * (v[1] - v[0]), x10 = v[2] + t[0] * (v[3] - v[2]);
-    const double x01 = v[4] + t[0] * (v[5] - v[4]), x11 = v[6] + t[0] * (v[7] - v[6]);
-    const double y0 = x00 + t[1] * (x10 - x00), y1 = x01 + t[1] * (x11 - x01);
-    return y0 + t[2] * (y1 - y0);
+  } else {
+    for (int q = 0; q < 8; ++q) v[q] = at(c[0] + (q & 1), c[1] + (q >> 1 & 1), c[2] + (q >> 2));
   }
-  double v = 0;
-  for (int corner = 0; corner < 8; ++corner) {
-    const int dx = corner & 1, dy = corner >> 1 & 1, dz = corner >> 2 & 1;
-    const double w = (dx ? t[0] : 1 - t[0]) * (dy ? t[1] : 1 - t[1]) * (dz ? t[2] : 1 - t[2]);
-    if (w != 0) v += w * at(c[0] + dx, c[1] + dy, c[2] + dz);
-  }
-  return v;
+  const double x00 = v[0] + t[0] * (v[1] - v[0]), x10 = v[2] + t[0] * (v[3] - v[2]);
+  const double x01 = v[4] + t[0] * (v[5] - v[4]), x11 = v[6] + t[0] * (v[7] - v[6]);
+  const double y0 = x00 + t[1] * (x10 - x00), y1 = x01 + t[1] * (x11 - x01);
+  return y0 + t[2] * (y1 - y0);
 }
 
 double LevelSet::sample_cubic(const Vec3d& p) const {
@@ -495,12 +491,7 @@ void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcel
   }
   for (int it = 0; it < iterations; ++it) {
     if (progress && it % 4 == 0) progress->check();
-    spare_.resize(data_.size());
-    const float bound = dense() ? std::numeric_limits<float>::infinity() : background_;
-    for_each_active([&](int i, int j, int k, std::size_t slot) {
-      spare_[slot] = std::clamp(float(reinit_update(i, j, k, slot)), -bound, bound);
-    });
-    std::swap(data_, spare_);
+    step([&](int i, int j, int k, float, std::size_t slot) { return reinit_update(i, j, k, slot); });
   }
 }
 
@@ -511,9 +502,8 @@ double LevelSet::reinit_update(int i, int j, int k, std::size_t slot) const {
   const double s = reinit_speed_[slot];  // S(φ₀), see reinit_iterations
   const float pin = reinit_pinned_[slot];
   if (!std::isnan(pin)) return c - 0.45 * ((s < 0 ? -1 : 1) * std::abs(c) - pin);
-  // (Godunov's |∇φ| is homogeneous: the differences are divided by h once, at the end.)
-  const double a[3] = {c - near<-1, 0, 0>(i, j, k, slot), c - near<0, -1, 0>(i, j, k, slot), c - near<0, 0, -1>(i, j, k, slot)};
-  const double b[3] = {near<1, 0, 0>(i, j, k, slot) - c, near<0, 1, 0>(i, j, k, slot) - c, near<0, 0, 1>(i, j, k, slot) - c};
+  double a[3], b[3];
+  one_sided(i, j, k, slot, c, a, b);
   return c - dt * s * (godunov(a, b, s > 0) / h - 1);
 }
 
@@ -554,9 +544,9 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
   run_steps(steps, motion_budget(), outward ? "dilate" : "erode", progress, [&] {
     const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
       const double c = phi;
-      const double a[3] = {(c - near<-1, 0, 0>(i, j, k, slot)) / h, (c - near<0, -1, 0>(i, j, k, slot)) / h, (c - near<0, 0, -1>(i, j, k, slot)) / h};
-      const double b[3] = {(near<1, 0, 0>(i, j, k, slot) - c) / h, (near<0, 1, 0>(i, j, k, slot) - c) / h, (near<0, 0, 1>(i, j, k, slot) - c) / h};
-      return outward ? c - dt * godunov(a, b, true) : c + dt * godunov(a, b, false);
+      double a[3], b[3];
+      one_sided(i, j, k, slot, c, a, b);
+      return outward ? c - dt * godunov(a, b, true) / h : c + dt * godunov(a, b, false) / h;
     });
     return moved;
   }, [&] { rebuild_band(progress); });
@@ -575,9 +565,9 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
       const double f = -std::clamp(target_at(i, j, k) / ramp, -1.0, 1.0);
       if (f == 0) return double(phi);
       const double c = phi;
-      const double a[3] = {(c - near<-1, 0, 0>(i, j, k, slot)) / h, (c - near<0, -1, 0>(i, j, k, slot)) / h, (c - near<0, 0, -1>(i, j, k, slot)) / h};
-      const double b[3] = {(near<1, 0, 0>(i, j, k, slot) - c) / h, (near<0, 1, 0>(i, j, k, slot) - c) / h, (near<0, 0, 1>(i, j, k, slot) - c) / h};
-      return c - dt * (f > 0 ? f * godunov(a, b, true) : f * godunov(a, b, false));
+      double a[3], b[3];
+      one_sided(i, j, k, slot, c, a, b);
+      return c - dt * f * godunov(a, b, f > 0) / h;
     });
     return moved;
   }, [&] { rebuild_band(progress); });

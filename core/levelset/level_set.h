@@ -153,6 +153,12 @@ class LevelSet {
       return data_[std::size_t(std::ptrdiff_t(slot) + dx + kBlock * dy + kBlock * kBlock * dz)];
     return at(i + dx, j + dy, k + dz);
   }
+  //! The backward (a) and forward (b) differences of φ along each axis at the active sample
+  //! (i, j, k) in `slot`, whose value is c: the upwind schemes' stencil, undivided by h.
+  void one_sided(int i, int j, int k, std::size_t slot, double c, double a[3], double b[3]) const {
+    a[0] = c - near<-1, 0, 0>(i, j, k, slot), a[1] = c - near<0, -1, 0>(i, j, k, slot), a[2] = c - near<0, 0, -1>(i, j, k, slot);
+    b[0] = near<1, 0, 0>(i, j, k, slot) - c, b[1] = near<0, 1, 0>(i, j, k, slot) - c, b[2] = near<0, 0, 1>(i, j, k, slot) - c;
+  }
   //! Runs f(i, j, k, slot) for every active sample, blocks in parallel.
   template <class F> void for_each_active(F&& f) const;
   //! One explicit step computed from the current values into the spare buffer (clamped to
