@@ -82,15 +82,21 @@ InputConnectivity input_connectivity(const HalfedgeMesh& m) {
       root[faces.find(v)] = true;
       ++r.shells;
     }
-  // Boundary edges: input edges with exactly one face.
-  std::unordered_map<std::uint64_t, Index> count;
-  count.reserve(m.num_corners());
+  // Boundary edges: input edges with exactly one face. Such an edge's one corner halfedge
+  // has a boundary twin (a corner twin would be a second face on the same input edge), so
+  // only the input edges of those halfedges are counted, over every corner: on a closed
+  // mesh there are none, and counting them all in a hash map was most of analyze's time.
   auto key = [&](Index h) {
     Index a = m.vertex_origin(m.from(h)), b = m.vertex_origin(m.to(h));
     if (a > b) std::swap(a, b);
     return (std::uint64_t(a) << 32) | b;
   };
-  for (Index h = 0; h < m.num_corners(); ++h) ++count[key(h)];
+  std::unordered_map<std::uint64_t, Index> count;
+  for (Index h = 0; h < m.num_corners(); ++h)
+    if (m.is_boundary(m.twin(h))) count.emplace(key(h), 0);
+  if (!count.empty())
+    for (Index h = 0; h < m.num_corners(); ++h)
+      if (const auto it = count.find(key(h)); it != count.end()) ++it->second;
   UnionFind loops(n);
   std::vector<bool> on_boundary(n, false);
   for (const auto& [k, c] : count) {
