@@ -716,8 +716,10 @@ FrameReport Simulation::advance_frame(Progress& progress) {
   double left = frame_dt;
   while (left > 1e-9 * frame_dt) {
     progress.update("simulate", 1 - left / frame_dt);
-    double dt = std::min(left, stable_dt());
-    if (left - dt < 0.25 * dt) dt = left;  // no sliver of a step at the frame's end
+    // What is left of the frame in equal steps, none longer than the stable one: steps of
+    // one length in turn (the volume correction aims at a rate over this step that acts in
+    // the next one), with no sliver of a step at the frame's end.
+    const double dt = left / std::max(1.0, std::ceil(left / stable_dt() - 1e-9));
     substep(dt, progress, &r);
     left -= dt;
   }

@@ -21,7 +21,8 @@
 //
 // The step is Δt = cfl·h / (max|u| + √(5 h |g|)) (the second term bounds the speed gravity
 // adds within the step; max|u| over the fluid cells, each component the larger of the
-// cell's two faces), in substeps that end on each frame.
+// cell's two faces), in equal substeps that end on each frame (the volume correction below
+// sets a rate in one step that acts in the next, so their lengths should not alternate).
 //
 // Volume: semi-Lagrangian advection and reinitialisation lose a little volume each step.
 // With `volume_correction` the projection aims for a divergence instead of zero: the lost
@@ -49,7 +50,7 @@ struct Settings {
   int resolution = 64;       //!< cells along the domain's longest side (cubic cells)
   Vec3d gravity{0, -9.81, 0};
   double fps = 30;
-  double cfl = 1;            //!< the largest step, in cells the fastest water moves
+  double cfl = 2;            //!< the largest step, in cells the fastest water moves
   bool volume_correction = true;
   double tolerance = 1e-4;   //!< pressure: stop when max |residual| ≤ tolerance · max |rhs|
   int max_iterations = 1000;

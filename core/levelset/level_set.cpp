@@ -639,10 +639,18 @@ double LevelSet::advect_once(const std::function<Vec3d(const Vec3d&)>& velocity,
 void LevelSet::advect_step(const std::function<Vec3d(const Vec3d&)>& velocity, double max_speed, double dt,
                            Progress& progress, bool cubic, const std::function<Vec3d(int, int, int)>* at_sample) {
   if (dt <= 0) return;
-  const int steps = std::max(1, int(std::ceil(dt * max_speed / grid_.spacing)));
+  // A semi-Lagrangian step carries the clamped values along with the rest (a sample the front
+  // nears takes the value from where the flow brings it), so, unlike the upwind motions, it
+  // does not need the band's values rebuilt after every (band − 1)/2 voxels of motion. What
+  // bounds it is the active blocks: they hold at least kBlock − 1 voxels around the front of
+  // the last rebuild, and a backtrace from the front of now must land inside them. Steps of
+  // up to `reach` voxels, with a rebuild once the front has moved `reach` since the last one,
+  // land within 2·reach ≤ kBlock − 1 of it. (Fewer resamplings also smear the surface less.)
+  const double reach = std::min(double(band_ - 1), 0.5 * (kBlock - 1)) * grid_.spacing;
+  const int steps = std::max(1, int(std::ceil(dt * max_speed / (dense() ? grid_.spacing : reach))));
   for (int s = 0; s < steps; ++s) {
     pending_motion_ += advect_once(velocity, dt / steps, cubic, at_sample);
-    if (pending_motion_ >= motion_budget()) {
+    if (!dense() && pending_motion_ >= reach) {
       rebuild_band(progress);
       pending_motion_ = 0;
     }

@@ -93,8 +93,9 @@ class LevelSet {
   //! Advection by `velocity(p)` (model units per unit time) for `time`; `max_speed` bounds |v|.
   StepReport advect(const std::function<Vec3d(const Vec3d&)>& velocity, double max_speed, double time, Progress& progress);
   //! Advection for one step of a simulation that owns the clock (the fluid's free surface):
-  //! `dt` is split into CFL-1 steps by `max_speed`, and the band is rebuilt only once the
-  //! front has moved far enough since the last rebuild, not at the end of every call.
+  //! `dt` is split by `max_speed` into steps that move the front at most (band − 1) voxels
+  //! (three at band 4; one when dense), and the band is rebuilt only once the front has
+  //! moved that far since the last rebuild, not at the end of every call.
   //! `cubic`: resample tricubic (less smearing) rather than trilinear (a quarter the cost).
   //! `at_sample`, where given, is the same velocity at sample (i, j, k), cheaper there than
   //! the general `velocity` (the fluid's cell centres).

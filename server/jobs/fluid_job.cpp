@@ -35,7 +35,7 @@ json fluid_schema() {
        {"gravity", vec3_param({0, -9.81, 0}, "Acceleration, model units per s².")},
        {"frames", int_param(100, 1, 10000, "Frames in the result (frame 0 is the start).")},
        {"fps", number_param(30, 1, 1000, "Frames per second of simulated time.")},
-       {"cfl", number_param(1, 0.1, 5, "The largest step, in cells the fastest water moves per step.")},
+       {"cfl", number_param(2, 0.1, 5, "The largest step, in cells the fastest water moves per step.")},
        {"volume_correction", bool_param(true, "Steer the projection's divergence to give back the volume advection loses.")},
        {"pressure", object_param("The pressure solve.",
                                  {{"tolerance", number_param(1e-4, 1e-12, 0.1, "Stop when the largest residual (the divergence left) is this fraction of the first.")},
