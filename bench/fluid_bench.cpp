@@ -24,8 +24,10 @@ struct Row {
   double wall = 0, largest_change = 0;
 };
 
-Row run(int resolution, int frames, fluid::Preconditioner pre = fluid::Preconditioner::Multigrid, bool correct = true, bool mesh = true) {
+Row run(int resolution, int frames, fluid::Preconditioner pre = fluid::Preconditioner::Multigrid, bool correct = true, bool mesh = true,
+        double cfl = fluid::Settings{}.cfl) {
   fluid::Settings s;
+  s.cfl = cfl;
   s.domain = {Vec3d::Zero(), Vec3d::Ones()};
   s.resolution = resolution;
   s.preconditioner = pre;
@@ -56,13 +58,19 @@ Row run(int resolution, int frames, fluid::Preconditioner pre = fluid::Precondit
 
 int main(int argc, char** argv) {
   const int big_frames = argc > 1 ? std::atoi(argv[1]) : 4;
-  std::printf("| grid | frames | steps | advection ms/step | projection ms/step | surface ms/step | CG iterations/step | cells·steps/s | wall s (with meshing) | largest volume change |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
-  for (const auto [res, frames] : {std::pair{32, 100}, std::pair{64, 100}, std::pair{128, big_frames}}) {
-    const Row r = run(res, frames);
+  // Every row at the default cfl, and the goal's run again at cfl 1.
+  const double cfl = fluid::Settings{}.cfl;
+  std::printf("| grid | cfl | frames | steps | advection ms/step | projection ms/step | surface ms/step | CG iterations/step | cells·steps/s | wall s (with meshing) | largest volume change |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  struct Case {
+    int res, frames;
+    double cfl;
+  };
+  for (const auto [res, frames, c] : {Case{32, 100, cfl}, Case{64, 100, cfl}, Case{64, 100, 1.0}, Case{128, big_frames, cfl}}) {
+    const Row r = run(res, frames, fluid::Preconditioner::Multigrid, true, true, c);
     const double steps = std::max(1, r.total.substeps);
     const double busy = r.total.advect_seconds + r.total.project_seconds + r.total.surface_seconds;
-    std::printf("| %d³ | %d | %d | %.1f | %.1f | %.1f | %.1f | %.3g | %.1f | %.2f%% |\n", res, frames, r.total.substeps,
+    std::printf("| %d³ | %g | %d | %d | %.1f | %.1f | %.1f | %.1f | %.3g | %.1f | %.2f%% |\n", res, c, frames, r.total.substeps,
                 1e3 * r.total.advect_seconds / steps, 1e3 * r.total.project_seconds / steps, 1e3 * r.total.surface_seconds / steps,
                 r.total.iterations / steps, double(r.cells) * steps / busy, r.wall, 100 * r.largest_change);
     std::fflush(stdout);
