@@ -228,8 +228,15 @@ void LevelSet::clamp_to_band() {
 
 // ---------------------------------------------------------------- the band
 
-void LevelSet::rebuild_band(Progress& progress) {
-  const int iterations = 2 * (dense() ? 3 : band_) + 2;
+void LevelSet::rebuild_band(Progress& progress, bool upkeep) {
+  // Reinitialisation steps carry distances 0.45 voxels each: from a field that may be far
+  // from a distance, from the zero set across the whole band (2·band + 2 steps); in upkeep,
+  // from the samples within two voxels of the zero set (which keep their values) to the
+  // band's edge, the rest having been a distance before the last stretch of motion. (Blocks
+  // activated in upkeep are farther from the front than the band reaches: the blocks around
+  // the last front, where it still is, were active already.)
+  const int reach = dense() ? 3 : band_;
+  const int iterations = upkeep ? int(std::ceil((reach - 2) / 0.45)) + 2 : 2 * reach + 2;
   if (dense()) {
     reinit_iterations(iterations, &progress, false);
     return;
@@ -266,6 +273,7 @@ void LevelSet::rebuild_band(Progress& progress) {
   }
   std::vector<std::array<int, 3>> blocks;
   std::vector<float> data;
+  std::vector<char> fresh;
   std::vector<std::int32_t> table(table_.size(), -1);
   for (int bk = 0; bk < nb_[2]; ++bk)
     for (int bj = 0; bj < nb_[1]; ++bj)
@@ -276,6 +284,7 @@ void LevelSet::rebuild_band(Progress& progress) {
         if (!want[b]) continue;
         table[b] = std::int32_t(blocks.size());
         blocks.push_back({bi, bj, bk});
+        fresh.push_back(old < 0);
         if (old >= 0) {
           data.insert(data.end(), data_.begin() + std::ptrdiff_t(old) * kBlockVoxels,
                       data_.begin() + std::ptrdiff_t(old + 1) * kBlockVoxels);
@@ -286,7 +295,7 @@ void LevelSet::rebuild_band(Progress& progress) {
   blocks_ = std::move(blocks);
   data_ = std::move(data);
   table_ = std::move(table);
-  reinit_iterations(iterations, &progress, false);
+  reinit_iterations(iterations, &progress, false, &fresh);
 }
 
 // ---------------------------------------------------------------- sources
@@ -443,30 +452,35 @@ void LevelSet::csg(Csg op, const implicit::Node& field, Progress& progress) {
 
 // ---------------------------------------------------------------- reinitialisation
 
-void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcell) {
+void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcell, const std::vector<char>* fresh) {
   const double h = grid_.spacing;
-  reinit_speed_ = data_;
-  const std::vector<float>& phi0 = reinit_speed_;
-  // Russo–Smereka: samples next to the interface are pinned to their distance estimate
-  // D = φ₀ / |∇φ₀|, so the zero set stays where it is.
-  std::vector<float>& pinned = reinit_pinned_;
-  pinned.assign(data_.size(), std::numeric_limits<float>::quiet_NaN());
+  // One pass over φ₀ (the values now) for what the iterations need of it: its smoothed sign
+  // S(φ₀) = φ₀ / √(φ₀² + h²), and, Russo–Smereka, the samples next to the interface pinned
+  // to their distance estimate D = φ₀ / |∇φ₀|, so the zero set stays where it is (NaN: free).
+  reinit_speed_.resize(data_.size());
+  reinit_pinned_.resize(data_.size());
   for_each_active([&](int i, int j, int k, std::size_t slot) {
-    const double p = phi0[slot];
+    const double p = data_[slot];
+    reinit_speed_[slot] = float(p / std::sqrt(p * p + h * h));
+    float& pin = reinit_pinned_[slot];
+    pin = std::numeric_limits<float>::quiet_NaN();
     const float nbr[6] = {near<-1, 0, 0>(i, j, k, slot), near<1, 0, 0>(i, j, k, slot), near<0, -1, 0>(i, j, k, slot),
                           near<0, 1, 0>(i, j, k, slot),  near<0, 0, -1>(i, j, k, slot), near<0, 0, 1>(i, j, k, slot)};
-    const float far[6] = {near<-2, 0, 0>(i, j, k, slot), near<2, 0, 0>(i, j, k, slot), near<0, -2, 0>(i, j, k, slot),
-                          near<0, 2, 0>(i, j, k, slot),  near<0, 0, -2>(i, j, k, slot), near<0, 0, 2>(i, j, k, slot)};
     bool crossing = p == 0;
     for (float q : nbr) crossing |= (q < 0) != (p < 0);
-    if (!subcell && std::abs(p) < 2 * h) {
+    // (Not in a block just activated: its values are placeholders, the band's edge value.)
+    const bool upkeep = !subcell && std::abs(p) < 2 * h && !(fresh && (*fresh)[slot / kBlockVoxels]);
+    if (!crossing && !upkeep) return;
+    const float far[6] = {near<-2, 0, 0>(i, j, k, slot), near<2, 0, 0>(i, j, k, slot), near<0, -2, 0>(i, j, k, slot),
+                          near<0, 2, 0>(i, j, k, slot),  near<0, 0, -2>(i, j, k, slot), near<0, 0, 2>(i, j, k, slot)};
+    if (upkeep) {
       // Upkeep: the samples within two voxels of a sign change stay as they are. (Not every
       // |φ| < 2h: where φ has flattened out with no zero set near, it must become a
       // distance again, or the flat region would pass for the surface's neighbourhood.)
       bool close = crossing;
       for (float q : far) close |= (q < 0) != (p < 0);
       if (close) {
-        pinned[slot] = float(p);
+        pin = float(p);
         return;
       }
     }
@@ -478,17 +492,8 @@ void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcel
       const double diff = (8.0 * (nbr[2 * d + 1] - nbr[2 * d]) - (far[2 * d + 1] - far[2 * d])) / 12.0;
       g2 += diff * diff;
     }
-    pinned[slot] = float(p * h / std::max(std::sqrt(g2), 1e-6 * h));
+    pin = float(p * h / std::max(std::sqrt(g2), 1e-6 * h));
   });
-  // From here on the iterations need φ₀ only for its smoothed sign S(φ₀) = φ₀ / √(φ₀² + h²).
-  {
-    const long n = long(phi0.size());
-#pragma omp parallel for schedule(static)
-    for (long q = 0; q < n; ++q) {
-      const double p = reinit_speed_[std::size_t(q)];
-      reinit_speed_[std::size_t(q)] = float(p / std::sqrt(p * p + h * h));
-    }
-  }
   for (int it = 0; it < iterations; ++it) {
     if (progress && it % 4 == 0) progress->check();
     step([&](int i, int j, int k, float, std::size_t slot) { return reinit_update(i, j, k, slot); });
@@ -549,7 +554,7 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
       return outward ? c - dt * godunov(a, b, true) / h : c + dt * godunov(a, b, false) / h;
     });
     return moved;
-  }, [&] { rebuild_band(progress); });
+  }, [&] { rebuild_band(progress, true); });
   return {dt, steps};
 }
 
@@ -570,7 +575,7 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
       return c - dt * f * godunov(a, b, f > 0) / h;
     });
     return moved;
-  }, [&] { rebuild_band(progress); });
+  }, [&] { rebuild_band(progress, true); });
   return {dt, steps};
 }
 
@@ -601,7 +606,7 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
       return c + dt * num / g2;
     });
     return moved;
-  }, [&] { rebuild_band(progress); });
+  }, [&] { rebuild_band(progress, true); });
   return {dt, steps};
 }
 
@@ -622,7 +627,7 @@ LevelSet::StepReport LevelSet::advect(const std::function<Vec3d(const Vec3d&)>& 
   const int steps = int(std::ceil(time * fastest / h));
   const double dt = time / steps;
   run_steps(steps, motion_budget(), "advect", progress, [&] { return advect_once(velocity, dt); },
-            [&] { rebuild_band(progress); });
+            [&] { rebuild_band(progress, true); });
   return {dt, steps};
 }
 
@@ -651,7 +656,7 @@ void LevelSet::advect_step(const std::function<Vec3d(const Vec3d&)>& velocity, d
   for (int s = 0; s < steps; ++s) {
     pending_motion_ += advect_once(velocity, dt / steps, cubic, at_sample);
     if (!dense() && pending_motion_ >= reach) {
-      rebuild_band(progress);
+      rebuild_band(progress, true);
       pending_motion_ = 0;
     }
   }

@@ -173,12 +173,14 @@ class LevelSet {
   double reinit_update(int i, int j, int k, std::size_t slot) const;
   //! Narrow band: activates blocks near the zero set and their neighbours, drops the rest,
   //! and reinitialises. Dense: reinitialises only.
-  void rebuild_band(Progress& progress);
+  //! `upkeep`: after a stretch of motion from a distance field (fewer iterations will do).
+  void rebuild_band(Progress& progress, bool upkeep = false);
   //! Pseudo-time steps of the reinitialisation PDE. With `subcell`, the samples next to the
   //! zero set move to their Russo–Smereka distance estimate; without, those within two voxels
   //! keep their values
   //! (the band's upkeep between motion steps, which must not move the surface at all).
-  void reinit_iterations(int iterations, Progress* progress, bool subcell);
+  //! `fresh`, per active block, marks those just activated, whose samples are never kept.
+  void reinit_iterations(int iterations, Progress* progress, bool subcell, const std::vector<char>* fresh = nullptr);
   void clamp_to_band();
 
   implicit::Grid grid_;
