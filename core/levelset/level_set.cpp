@@ -193,12 +193,13 @@ void LevelSet::for_each_active(F&& f) const {
 }
 
 template <class F>
-double LevelSet::step(F&& update) {
+double LevelSet::step(F&& update, bool local) {
   // One pass: the update, clamped to the band, and how far the zero set moved (the largest
-  // change next to it).
+  // change next to it). A local scheme's pass leaves the samples outside live_ as they are.
   spare_.resize(data_.size());
   const float close = float(1.5 * grid_.spacing);
   const float bound = dense() ? std::numeric_limits<float>::infinity() : background_;
+  const std::uint8_t* const live = local && !live_.empty() ? live_.data() : nullptr;
   const long n = long(blocks_.size());
   float most = 0;
 #pragma omp parallel for schedule(static) reduction(max : most)
@@ -210,6 +211,10 @@ double LevelSet::step(F&& update) {
         for (int x = 0; x < kBlock; ++x) {
           const std::size_t slot = base + std::size_t((z * kBlock + y) * kBlock + x);
           const float old = data_[slot];
+          if (live && !(live[std::size_t(s) * kBlockRows + std::size_t(z * kBlock + y)] >> x & 1)) {
+            spare_[slot] = old;
+            continue;
+          }
           const float v = std::clamp(float(update(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, old, slot)), -bound, bound);
           spare_[slot] = v;
           if (std::abs(old) < close) most = std::max(most, std::abs(v - old));
@@ -217,6 +222,65 @@ double LevelSet::step(F&& update) {
   }
   std::swap(data_, spare_);
   return most;
+}
+
+void LevelSet::mark_live() {
+  // The samples with |φ| below the band's edge value, grown by band + 1 voxels along each
+  // axis in turn (a box). As bits: one byte per row of a block (bit x of row (y, z)).
+  live_.clear();
+  if (dense()) return;
+  const int r = std::min(band_ + 1, kBlock);  // a row reaches at most one block beyond on either side
+  const long n = long(blocks_.size());
+  std::vector<std::uint8_t>& from = live_scratch_;
+  from.resize(blocks_.size() * kBlockRows);
+  live_.resize(from.size());
+#pragma omp parallel for schedule(static)
+  for (long s = 0; s < n; ++s)
+    for (int row = 0; row < kBlockRows; ++row) {
+      const float* v = &data_[std::size_t(s) * kBlockVoxels + std::size_t(row) * kBlock];
+      std::uint8_t bits = 0;
+      for (int x = 0; x < kBlock; ++x) bits |= std::uint8_t(std::abs(v[x]) < background_) << x;
+      from[std::size_t(s) * kBlockRows + std::size_t(row)] = bits;
+    }
+  auto neighbour = [&](long s, int axis, int side) -> std::int32_t {
+    std::array<int, 3> c = blocks_[std::size_t(s)];
+    c[axis] += side;
+    if (c[axis] < 0 || c[axis] >= nb_[axis]) return -1;
+    return table_[block_index(c[0], c[1], c[2])];
+  };
+  auto row_of = [&](std::int32_t b, int row) -> std::uint32_t {
+    return b < 0 ? 0u : from[std::size_t(b) * kBlockRows + std::size_t(row)];
+  };
+  // Along x: each row with its neighbours' as 24 bits, shifted over ±r.
+#pragma omp parallel for schedule(static)
+  for (long s = 0; s < n; ++s) {
+    const std::int32_t below = neighbour(s, 0, -1), above = neighbour(s, 0, 1);
+    for (int row = 0; row < kBlockRows; ++row) {
+      const std::uint32_t wide = row_of(below, row) | row_of(std::int32_t(s), row) << kBlock | row_of(above, row) << (2 * kBlock);
+      std::uint32_t grown = wide;
+      for (int d = 1; d <= r; ++d) grown |= wide << d | wide >> d;
+      live_[std::size_t(s) * kBlockRows + std::size_t(row)] = std::uint8_t(grown >> kBlock);
+    }
+  }
+  // Along y, then z: whole rows ORed, row (y, z) with the rows r before and after it.
+  for (int axis = 1; axis < 3; ++axis) {
+    std::swap(from, live_);
+#pragma omp parallel for schedule(static)
+    for (long s = 0; s < n; ++s) {
+      const std::int32_t below = neighbour(s, axis, -1), above = neighbour(s, axis, 1);
+      for (int row = 0; row < kBlockRows; ++row) {
+        const int y = row & (kBlock - 1), z = row / kBlock;
+        const int c = axis == 1 ? y : z;
+        std::uint32_t grown = 0;
+        for (int t = c - r; t <= c + r; ++t) {
+          const int place = (t + 2 * kBlock) % kBlock;  // t within [−kBlock, 2·kBlock)
+          const std::int32_t b = t < 0 ? below : t >= kBlock ? above : std::int32_t(s);
+          grown |= row_of(b, axis == 1 ? z * kBlock + place : place * kBlock + y);
+        }
+        live_[std::size_t(s) * kBlockRows + std::size_t(row)] = std::uint8_t(grown);
+      }
+    }
+  }
 }
 
 void LevelSet::clamp_to_band() {
@@ -295,6 +359,7 @@ void LevelSet::rebuild_band(Progress& progress, bool upkeep) {
   blocks_ = std::move(blocks);
   data_ = std::move(data);
   table_ = std::move(table);
+  mark_live();
   reinit_iterations(iterations, &progress, false, &fresh);
 }
 
@@ -459,7 +524,9 @@ void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcel
   // to their distance estimate D = φ₀ / |∇φ₀|, so the zero set stays where it is (NaN: free).
   reinit_speed_.resize(data_.size());
   reinit_pinned_.resize(data_.size());
+  // (The samples outside live_, which the iterations leave as they are, need neither.)
   for_each_active([&](int i, int j, int k, std::size_t slot) {
+    if (!live_.empty() && !(live_[slot / kBlock] >> (i & (kBlock - 1)) & 1)) return;
     const double p = data_[slot];
     reinit_speed_[slot] = float(p / std::sqrt(p * p + h * h));
     float& pin = reinit_pinned_[slot];
@@ -496,7 +563,7 @@ void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcel
   });
   for (int it = 0; it < iterations; ++it) {
     if (progress && it % 4 == 0) progress->check();
-    step([&](int i, int j, int k, float, std::size_t slot) { return reinit_update(i, j, k, slot); });
+    step([&](int i, int j, int k, float, std::size_t slot) { return reinit_update(i, j, k, slot); }, true);
   }
 }
 
@@ -515,6 +582,7 @@ double LevelSet::reinit_update(int i, int j, int k, std::size_t slot) const {
 LevelSet::StepReport LevelSet::reinitialize(int iterations, Progress& progress) {
   // In stretches of 10, each starting from the last one's φ: the first estimates of the
   // distance next to the zero set come from a φ that may be far from a distance.
+  mark_live();
   for (int done = 0; done < iterations; done += 10) reinit_iterations(std::min(10, iterations - done), &progress, true);
   progress.update("reinitialize", 1.0);
   return {0.45 * grid_.spacing, iterations};
@@ -546,13 +614,14 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
   const bool outward = distance > 0;
   const int steps = int(std::ceil(std::abs(distance) / (0.45 * h)));
   const double dt = std::abs(distance) / steps;  // speed 1: CFL dt ≤ 0.45 h
+  mark_live();
   run_steps(steps, motion_budget(), outward ? "dilate" : "erode", progress, [&] {
     const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
       const double c = phi;
       double a[3], b[3];
       one_sided(i, j, k, slot, c, a, b);
       return outward ? c - dt * godunov(a, b, true) / h : c + dt * godunov(a, b, false) / h;
-    });
+    }, true);
     return moved;
   }, [&] { rebuild_band(progress, true); });
   return {dt, steps};
@@ -565,6 +634,7 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
   const int steps = int(std::ceil(time / (0.45 * h)));
   const double dt = time / steps;
   SampleCache target_at(target, grid_, nb_);
+  mark_live();
   run_steps(steps, motion_budget(), "morph", progress, [&] {
     const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
       const double f = -std::clamp(target_at(i, j, k) / ramp, -1.0, 1.0);
@@ -573,7 +643,7 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
       double a[3], b[3];
       one_sided(i, j, k, slot, c, a, b);
       return c - dt * f * godunov(a, b, f > 0) / h;
-    });
+    }, true);
     return moved;
   }, [&] { rebuild_band(progress, true); });
   return {dt, steps};
@@ -588,6 +658,7 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
     steps = int(std::ceil(time / max_dt));
     dt = time / steps;
   }
+  mark_live();
   run_steps(steps, motion_budget(), "smooth", progress, [&] {
     const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
       const double c = phi;
@@ -604,7 +675,7 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
       const double num = pxx * (py * py + pz * pz) + pyy * (px * px + pz * pz) + pzz * (px * px + py * py) -
                          2 * (px * py * pxy + px * pz * pxz + py * pz * pyz);
       return c + dt * num / g2;
-    });
+    }, true);
     return moved;
   }, [&] { rebuild_band(progress, true); });
   return {dt, steps};

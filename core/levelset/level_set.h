@@ -37,6 +37,7 @@ namespace facet::levelset {
 
 constexpr int kBlock = 8;  //!< samples per block side
 constexpr int kBlockVoxels = kBlock * kBlock * kBlock;
+constexpr int kBlockRows = kBlock * kBlock;  //!< rows of kBlock samples along x in a block
 //! Sample (i, j, k)'s place in its block.
 inline int local_index(int i, int j, int k) { return ((k & 7) * kBlock + (j & 7)) * kBlock + (i & 7); }
 
@@ -165,7 +166,14 @@ class LevelSet {
   //! One explicit step computed from the current values into the spare buffer (clamped to
   //! the band), then swapped; returns how far the zero set moved at most. `update(i, j, k,
   //! φ, slot)` gives a sample's new value.
-  template <class F> double step(F&& update);
+  //! `local`: the update reads only the sample's neighbours (offset, morph, curvature flow,
+  //! reinitialisation), so samples outside live_ are left as they are.
+  template <class F> double step(F&& update, bool local = false);
+  //! live_: the samples within band + 1 voxels (per axis) of one whose |φ| is below the band's
+  //! edge value. Between two band rebuilds the front moves less than that, so under a local
+  //! scheme the others keep the edge value. Marked at each rebuild and at the start of each
+  //! local operation; empty when dense (all live).
+  void mark_live();
   //! One semi-Lagrangian step (RK2 backtrace, tricubic or trilinear); returns the front's motion.
   double advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic = true,
                      const std::function<Vec3d(int, int, int)>* at_sample = nullptr);
@@ -191,7 +199,8 @@ class LevelSet {
   std::vector<std::int8_t> sign_;              // inactive block: −1 inside, +1 outside
   std::vector<std::array<int, 3>> blocks_;     // active blocks' coordinates
   std::vector<float> data_, spare_;            // active blocks' samples, kBlockVoxels each
-  std::vector<float> reinit_speed_, reinit_pinned_;  // a reinitialisation's φ₀ (then S(φ₀)) and subcell-fix distances
+  std::vector<float> reinit_speed_, reinit_pinned_;  // a reinitialisation's S(φ₀) and subcell-fix distances
+  std::vector<std::uint8_t> live_, live_scratch_;    // see mark_live: bit x of byte (block, row y + 8z)
   double pending_motion_ = 0;  // front motion since the last band rebuild (advect_step)
 };
 
