@@ -225,11 +225,16 @@ double LevelSet::step(F&& update, bool local) {
 }
 
 void LevelSet::mark_live() {
-  // The samples with |φ| below the band's edge value, grown by band + 1 voxels along each
-  // axis in turn (a box). As bits: one byte per row of a block (bit x of row (y, z)).
+  // The samples with |φ| below the band's edge value, grown by r voxels along each axis in
+  // turn (a box). As bits: one byte per row of a block (bit x of row (y, z)).
   live_.clear();
   if (dense()) return;
-  const int r = std::min(band_ + 1, kBlock);  // a row reaches at most one block beyond on either side
+  // How far the front can go before the next mark (a rebuild), and one voxel of the stencil.
+  // (The samples below the edge value move with the front: under an upwind scheme those at
+  // the band's edge go below it as the front comes, one voxel a step; under semi-Lagrangian
+  // advection the values travel with the flow. So reaching the front's motion past them is
+  // enough.) At most a block: a row reaches at most one block beyond on either side.
+  const int r = std::min(int(std::ceil(motion_budget() / grid_.spacing)) + 1, kBlock);
   const long n = long(blocks_.size());
   std::vector<std::uint8_t>& from = live_scratch_;
   from.resize(blocks_.size() * kBlockRows);
