@@ -341,7 +341,11 @@ void LevelSet::rebuild_band(Progress& progress, bool upkeep) {
         }
   }
   std::vector<std::array<int, 3>> blocks;
-  std::vector<float> data;
+  // (Into the step's spare buffer, free between steps: a fresh one would cost a page fault
+  // per 4 KiB, more than the copy.)
+  std::vector<float>& data = spare_;
+  data.clear();
+  data.reserve(data_.size());
   std::vector<char> fresh;
   std::vector<std::int32_t> table(table_.size(), -1);
   for (int bk = 0; bk < nb_[2]; ++bk)
@@ -362,7 +366,7 @@ void LevelSet::rebuild_band(Progress& progress, bool upkeep) {
         }
       }
   blocks_ = std::move(blocks);
-  data_ = std::move(data);
+  std::swap(data_, spare_);
   table_ = std::move(table);
   mark_live();
   reinit_iterations(iterations, &progress, false, &fresh);
