@@ -63,10 +63,16 @@ class SampleCache {
   std::vector<std::atomic<float*>> blocks_;
 };
 
-// Whether the faces' edges cancel as a chain: each edge used as often from u to v as from v
-// to u (closed, consistently oriented; non-manifold edges allowed). Then the winding number
-// is an integer off the surface, constant between crossings.
-bool is_closed_cycle(const Mesh& mesh) {
+// Where the faces' edges do not cancel as a chain (each edge used as often from u to v as
+// from v to u): the mesh's holes, as one ball per cluster of such edges that share vertices
+// (its vertices' centroid and, as radius, their farthest distance from it). None: closed and
+// consistently oriented (non-manifold edges allowed), so the winding number is an integer off
+// the surface, constant between crossings.
+struct Hole {
+  Vec3d centre;
+  double radius;
+};
+std::vector<Hole> holes_of(const Mesh& mesh) {
   std::unordered_map<std::uint64_t, int> balance;
   balance.reserve(2 * mesh.corners.size());
   for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
@@ -77,9 +83,31 @@ bool is_closed_cycle(const Mesh& mesh) {
       balance[std::uint64_t(std::min(u, v)) << 32 | std::max(u, v)] += u < v ? 1 : -1;
     }
   }
-  for (const auto& [edge, count] : balance)
-    if (count != 0) return false;
-  return !balance.empty();
+  // Union–find over the vertices of the unbalanced edges.
+  std::unordered_map<Index, Index> parent;
+  auto find = [&](Index v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  for (const auto& [edge, count] : balance) {
+    if (count == 0) continue;
+    const Index u = Index(edge >> 32), v = Index(edge & 0xffffffffu);
+    parent.emplace(u, u);
+    parent.emplace(v, v);
+    parent[find(u)] = find(v);
+  }
+  std::unordered_map<Index, std::vector<Index>> members;
+  for (const auto& [v, up] : parent) members[find(v)].push_back(v);
+  std::vector<Hole> holes;
+  for (const auto& [root, vs] : members) {
+    Vec3d c = Vec3d::Zero();
+    for (Index v : vs) c += mesh.positions[v].cast<double>();
+    c /= double(vs.size());
+    double r = 0;
+    for (Index v : vs) r = std::max(r, (mesh.positions[v].cast<double>() - c).norm());
+    holes.push_back({c, r});
+  }
+  return holes;
 }
 
 }  // namespace
@@ -450,8 +478,18 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
   // them stays in that sample's empty ball). So on a closed mesh the sign is evaluated once
   // per region of the block and spread to the neighbours that rule allows: only the samples
   // within a voxel of the surface need their own. An open mesh (the bunny's holes) has a
-  // winding number that varies off the surface, across the holes: every sample gets its own.
-  const bool closed = is_closed_cycle(mesh);
+  // winding number that varies off the surface and crosses ½ across each hole too, on a
+  // surface spanning its rim; away from the holes it crosses ½ only at the mesh, so the same
+  // spreading holds there. Blocks that meet a ball of twice a hole's radius around it (a
+  // margin for how far the spanning surface bulges) give every sample its own.
+  const std::vector<Hole> holes = holes_of(mesh);
+  auto near_hole = [&](int bi, int bj, int bk) {
+    const Vec3d lo = grid_.point(bi * kBlock, bj * kBlock, bk * kBlock) - Vec3d::Constant(h);
+    const Vec3d hi = lo + Vec3d::Constant((kBlock + 1) * h);
+    for (const Hole& hole : holes)
+      if ((hole.centre.cwiseMax(lo).cwiseMin(hi) - hole.centre).norm() <= 2 * hole.radius) return true;
+    return false;
+  };
   const double reach = dense() ? 3 * kBlock * h : double(background_);
   const double spread = h * (1 + 1e-9);
   const long n = long(blocks_.size());
@@ -464,6 +502,7 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
     auto point = [&, bi = bi, bj = bj, bk = bk](int q) {
       return grid_.point(bi * kBlock + (q & 7), bj * kBlock + (q >> 3 & 7), bk * kBlock + (q >> 6));
     };
+    const bool spread_signs = !near_hole(bi, bj, bk);
     double dist[kBlockVoxels];
     std::int8_t side[kBlockVoxels] = {};
     for (int q = 0; q < kBlockVoxels; ++q) dist[q] = winding.distance(point(q), reach);
@@ -471,7 +510,7 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
     for (int q = 0; q < kBlockVoxels; ++q) {
       if (side[q] != 0) continue;
       side[q] = winding(point(q)) > 0.5 ? -1 : 1;
-      if (!closed) continue;
+      if (!spread_signs) continue;
       int top = 0;
       stack[top++] = q;
       while (top > 0) {

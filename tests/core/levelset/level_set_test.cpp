@@ -291,6 +291,20 @@ TEST(LevelSet, BunnyWithHolesGetsAClosedInside) {
   // The grid's volume and the zero set's agree.
   EXPECT_NEAR(ls.volume(), r.volume, 0.03 * r.volume);
   EXPECT_GT(ls.volume(), 5e-4);  // about 7.7e-4 m³ (bun_zipper is in metres)
+  // Away from the holes the sides spread from a few winding numbers per block, as on a closed
+  // mesh: every sample is on the side its own winding number gives.
+  const WindingNumber winding(triangle_soup(bunny));
+  const implicit::Grid& g = ls.grid();
+  int checked = 0;
+  for (int k = 0; k < g.samples[2]; k += 2)
+    for (int j = 0; j < g.samples[1]; j += 2)
+      for (int i = 0; i < g.samples[0]; i += 2) {
+        const double phi = ls.at(i, j, k);
+        if (std::abs(phi) >= 0.99 * ls.background()) continue;  // the band, where the spreading is
+        ASSERT_EQ(phi < 0, winding(g.point(i, j, k)) > 0.5) << i << " " << j << " " << k;
+        ++checked;
+      }
+  EXPECT_GT(checked, 5000);
 }
 
 }  // namespace
