@@ -252,17 +252,20 @@ double LevelSet::step(F&& update, bool local) {
   return most;
 }
 
-void LevelSet::mark_live() {
+void LevelSet::mark_live(bool motion) {
   // The samples with |φ| below the band's edge value, grown by r voxels along each axis in
   // turn (a box). As bits: one byte per row of a block (bit x of row (y, z)).
   live_.clear();
   if (dense()) return;
-  // How far the front can go before the next mark (a rebuild), and one voxel of the stencil.
-  // (The samples below the edge value move with the front: under an upwind scheme those at
-  // the band's edge go below it as the front comes, one voxel a step; under semi-Lagrangian
-  // advection the values travel with the flow. So reaching the front's motion past them is
-  // enough.) At most a block: a row reaches at most one block beyond on either side.
-  const int r = std::min(int(std::ceil(motion_budget() / grid_.spacing)) + 1, kBlock);
+  // For motion: how far the front can go before the next mark (a rebuild), and one voxel of
+  // the stencil. (The samples below the edge value move with the front: under an upwind
+  // scheme those at the band's edge go below it as the front comes, one voxel a step; under
+  // semi-Lagrangian advection the values travel with the flow. So reaching the front's
+  // motion past them is enough.) For a reinitialisation of a field that may be far from a
+  // distance (a steep one is below the edge value only close to its zero set): the band and
+  // a voxel, all the distances it must fill in. At most a block: a row reaches at most one
+  // block beyond on either side.
+  const int r = std::min(motion ? int(std::ceil(motion_budget() / grid_.spacing)) + 1 : band_ + 1, kBlock);
   const long n = long(blocks_.size());
   std::vector<std::uint8_t>& from = live_scratch_;
   from.resize(blocks_.size() * kBlockRows);
@@ -396,7 +399,7 @@ void LevelSet::rebuild_band(Progress& progress, bool upkeep) {
   blocks_ = std::move(blocks);
   std::swap(data_, spare_);
   table_ = std::move(table);
-  mark_live();
+  mark_live(upkeep);
   reinit_iterations(iterations, &progress, false, &fresh);
 }
 
@@ -630,7 +633,7 @@ double LevelSet::reinit_update(int i, int j, int k, std::size_t slot) const {
 LevelSet::StepReport LevelSet::reinitialize(int iterations, Progress& progress) {
   // In stretches of 10, each starting from the last one's φ: the first estimates of the
   // distance next to the zero set come from a φ that may be far from a distance.
-  mark_live();
+  mark_live(false);
   for (int done = 0; done < iterations; done += 10) reinit_iterations(std::min(10, iterations - done), &progress, true);
   progress.update("reinitialize", 1.0);
   return {0.45 * grid_.spacing, iterations};
@@ -662,7 +665,7 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
   const bool outward = distance > 0;
   const int steps = int(std::ceil(std::abs(distance) / (0.45 * h)));
   const double dt = std::abs(distance) / steps;  // speed 1: CFL dt ≤ 0.45 h
-  mark_live();
+  mark_live(true);
   run_steps(steps, motion_budget(), outward ? "dilate" : "erode", progress, [&] {
     const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
       const double c = phi;
@@ -682,7 +685,7 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
   const int steps = int(std::ceil(time / (0.45 * h)));
   const double dt = time / steps;
   SampleCache target_at(target, grid_, nb_);
-  mark_live();
+  mark_live(true);
   run_steps(steps, motion_budget(), "morph", progress, [&] {
     const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
       const double f = -std::clamp(target_at(i, j, k) / ramp, -1.0, 1.0);
@@ -706,7 +709,7 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
     steps = int(std::ceil(time / max_dt));
     dt = time / steps;
   }
-  mark_live();
+  mark_live(true);
   run_steps(steps, motion_budget(), "smooth", progress, [&] {
     const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
       const double c = phi;

@@ -169,11 +169,11 @@ class LevelSet {
   //! `local`: the update reads only the sample's neighbours (offset, morph, curvature flow,
   //! reinitialisation), so samples outside live_ are left as they are.
   template <class F> double step(F&& update, bool local = false);
-  //! live_: the samples within a voxel more than the motion budget (per axis) of one whose |φ|
-  //! is below the band's edge value. Between two band rebuilds the front moves less than that,
-  //! so under a local scheme the others keep the edge value. Marked at each rebuild and at the start of each
-  //! local operation; empty when dense (all live).
-  void mark_live();
+  //! live_: the samples within a voxel more than the motion budget (`motion`; else the band)
+  //! per axis of one whose |φ| is below the band's edge value. Between two band rebuilds the
+  //! front moves less than that, so under a local scheme the others keep the edge value.
+  //! Marked at each rebuild and at the start of each local operation; empty when dense.
+  void mark_live(bool motion);
   //! One semi-Lagrangian step (RK2 backtrace, tricubic or trilinear); returns the front's motion.
   double advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic = true,
                      const std::function<Vec3d(int, int, int)>* at_sample = nullptr);
