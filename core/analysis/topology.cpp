@@ -1,8 +1,9 @@
 #include "core/analysis/topology.h"
 
 #include <algorithm>
-#include <numeric>
 #include <unordered_map>
+
+#include "core/mesh/union_find.h"
 
 namespace facet {
 
@@ -51,18 +52,6 @@ TopologyReport topology(const HalfedgeMesh& m) {
              r.euler) / 2;
   return r;
 }
-
-namespace {
-struct UnionFind {
-  std::vector<Index> parent;
-  explicit UnionFind(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), Index{0}); }
-  Index find(Index x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  }
-  void unite(Index a, Index b) { parent[find(a)] = find(b); }
-};
-}  // namespace
 
 InputConnectivity input_connectivity(const HalfedgeMesh& m) {
   InputConnectivity r;

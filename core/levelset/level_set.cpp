@@ -10,6 +10,7 @@
 #include "core/analysis/analyze.h"
 #include "core/analysis/distance.h"
 #include "core/mesh/errors.h"
+#include "core/mesh/union_find.h"
 
 namespace facet::levelset {
 
@@ -83,21 +84,18 @@ std::vector<Hole> holes_of(const Mesh& mesh) {
       balance[std::uint64_t(std::min(u, v)) << 32 | std::max(u, v)] += u < v ? 1 : -1;
     }
   }
-  // Union–find over the vertices of the unbalanced edges.
-  std::unordered_map<Index, Index> parent;
-  auto find = [&](Index v) {
-    while (parent[v] != v) v = parent[v] = parent[parent[v]];
-    return v;
-  };
+  // The unbalanced edges' vertices, in pieces joined by those edges.
+  UnionFind pieces(mesh.positions.size());
+  std::vector<char> on_hole(mesh.positions.size(), 0);
   for (const auto& [edge, count] : balance) {
     if (count == 0) continue;
     const Index u = Index(edge >> 32), v = Index(edge & 0xffffffffu);
-    parent.emplace(u, u);
-    parent.emplace(v, v);
-    parent[find(u)] = find(v);
+    on_hole[u] = on_hole[v] = 1;
+    pieces.unite(u, v);
   }
   std::unordered_map<Index, std::vector<Index>> members;
-  for (const auto& [v, up] : parent) members[find(v)].push_back(v);
+  for (Index v = 0; v < Index(on_hole.size()); ++v)
+    if (on_hole[v]) members[pieces.find(v)].push_back(v);
   std::vector<Hole> holes;
   for (const auto& [root, vs] : members) {
     Vec3d c = Vec3d::Zero();
@@ -227,7 +225,6 @@ double LevelSet::step(F&& update, bool local) {
   spare_.resize(data_.size());
   const float close = float(1.5 * grid_.spacing);
   const float bound = dense() ? std::numeric_limits<float>::infinity() : background_;
-  const std::uint8_t* const live = local && !live_.empty() ? live_.data() : nullptr;
   const long n = long(blocks_.size());
   float most = 0;
 #pragma omp parallel for schedule(static) reduction(max : most)
@@ -239,7 +236,7 @@ double LevelSet::step(F&& update, bool local) {
         for (int x = 0; x < kBlock; ++x) {
           const std::size_t slot = base + std::size_t((z * kBlock + y) * kBlock + x);
           const float old = data_[slot];
-          if (live && !(live[std::size_t(s) * kBlockRows + std::size_t(z * kBlock + y)] >> x & 1)) {
+          if (local && !live(slot)) {
             spare_[slot] = old;
             continue;
           }
@@ -577,7 +574,7 @@ void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcel
   reinit_pinned_.resize(data_.size());
   // (The samples outside live_, which the iterations leave as they are, need neither.)
   for_each_active([&](int i, int j, int k, std::size_t slot) {
-    if (!live_.empty() && !(live_[slot / kBlock] >> (i & (kBlock - 1)) & 1)) return;
+    if (!live(slot)) return;
     const double p = data_[slot];
     reinit_speed_[slot] = float(p / std::sqrt(p * p + h * h));
     float& pin = reinit_pinned_[slot];

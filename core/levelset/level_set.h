@@ -174,6 +174,10 @@ class LevelSet {
   //! front moves less than that, so under a local scheme the others keep the edge value.
   //! Marked at each rebuild and at the start of each local operation; empty when dense.
   void mark_live(bool motion);
+  //! Whether the sample in `slot` is live (always, when dense): its bit in its row's byte.
+  bool live(std::size_t slot) const {
+    return live_.empty() || (live_[slot / kBlock] >> (slot & (kBlock - 1)) & 1);
+  }
   //! One semi-Lagrangian step (RK2 backtrace, tricubic or trilinear); returns the front's motion.
   double advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic = true,
                      const std::function<Vec3d(int, int, int)>* at_sample = nullptr);
