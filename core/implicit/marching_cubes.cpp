@@ -1,7 +1,9 @@
 #include "core/implicit/marching_cubes.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 #include "core/mesh/errors.h"
@@ -164,12 +166,30 @@ const FlatTable& flat_table() {
   return t;
 }
 
-// Extraction of one cell layer at a time, between two layers of samples, sharing a vertex
-// per crossed grid edge through per-layer edge index arrays. As in Flying Edges, each row
-// of samples is first reduced to its signs and the span of its sign changes, so a row of
-// cells is visited only between the first and the last place anything can cross, and
-// empty rows cost nothing. Edge slots are never cleared: vertex ids grow, so a slot is
-// current when its id is at least the first id of the layer that fills it.
+// Calls fn(i) for each i in [i0, i1) where bytes a[i] and b[i] (each 0 or 1) differ, eight
+// at a time; a and b must be readable up to i1 + 7.
+template <class F>
+inline void for_each_difference(const std::uint8_t* a, const std::uint8_t* b, int i0, int i1, F&& fn) {
+  for (int i = i0; i < i1; i += 8) {
+    std::uint64_t x, y;
+    std::memcpy(&x, a + i, 8);
+    std::memcpy(&y, b + i, 8);
+    std::uint64_t d = x ^ y;
+    if (i1 - i < 8) d &= (std::uint64_t(1) << (8 * (i1 - i))) - 1;
+    while (d) {
+      fn(i + (std::countr_zero(d) >> 3));
+      d &= d - 1;
+    }
+  }
+}
+
+// Extraction of one cell layer at a time, between two layers of samples. As in Flying
+// Edges, each row of samples is first reduced to its signs and the span of its sign
+// changes, so empty rows cost nothing and a row is visited only between the first and the
+// last place anything can cross. Each layer is then two passes: the first makes one vertex
+// per crossed grid edge (x and y edges of the upper sample layer, z edges between the two;
+// the lower layer's were made by the layer before) and keeps its id in a per-layer slot
+// array; the second emits each cell's triangles, which only look their vertices up.
 class LayerExtractor {
  public:
   LayerExtractor(const Grid& g, double iso, Mesh& out)
@@ -182,10 +202,12 @@ class LayerExtractor {
     ylo_.assign(std::size_t(nx_) * (ny_ - 1), kInvalidIndex);
     yhi_ = ylo_;
     z_.assign(std::size_t(nx_) * ny_, kInvalidIndex);
-    slo_.resize(std::size_t(nx_) * ny_);
+    // Eight bytes of padding: the sign comparisons read words.
+    slo_.resize(std::size_t(nx_) * ny_ + 8);
     shi_.resize(slo_.size());
     rlo_.resize(ny_);
     rhi_.resize(ny_);
+    row_.resize(std::size_t(36) * nx_);  // up to 12 triangles per cell
     // Surfaces scale with the grid's faces: reserve for a sphere-like one, so the output
     // arrays are not copied again and again as they grow.
     const double nz = g.samples[2];
@@ -196,58 +218,14 @@ class LayerExtractor {
 
   // Cells between sample layers k (lo) and k + 1 (hi); layers come in order from k = 0.
   void layer(const float* lo, const float* hi, int k) {
-    if (k == 0) signs(lo, slo_, rlo_);
-    signs(hi, shi_, rhi_);
-    lo_start_ = hi_start_;
-    hi_start_ = Index(out_.positions.size());
-    const FlatTable& t = flat_table();
-    const int nx = nx_;
-    for (int j = 0; j + 1 < ny_; ++j) {
-      const Row* r[4] = {&rlo_[j], &rlo_[j + 1], &rhi_[j], &rhi_[j + 1]};
-      const bool same_start = r[0]->s0 == r[1]->s0 && r[0]->s0 == r[2]->s0 && r[0]->s0 == r[3]->s0;
-      const bool same_end = r[0]->s1 == r[1]->s1 && r[0]->s1 == r[2]->s1 && r[0]->s1 == r[3]->s1;
-      int first = nx, last = -1;
-      for (const Row* q : r) {
-        first = std::min(first, q->first);
-        last = std::max(last, q->last);
-      }
-      if (last < 0 && same_start) continue;  // four uniform rows of one sign: nothing here
-      const int i0 = same_start ? first : 0;
-      const int i1 = same_end ? last + 1 : nx - 1;
-      const std::uint8_t* a0 = slo_.data() + std::size_t(j) * nx;
-      const std::uint8_t* a1 = a0 + nx;
-      const std::uint8_t* b0 = shi_.data() + std::size_t(j) * nx;
-      const std::uint8_t* b1 = b0 + nx;
-      const float* l0 = lo + std::size_t(j) * nx;
-      const float* l1 = l0 + nx;
-      const float* h0 = hi + std::size_t(j) * nx;
-      const float* h1 = h0 + nx;
-      const float* const rows[4] = {l0, l1, h0, h1};  // corner c is rows[c >> 1][i + (c & 1)]
-      // The slot of cube edge e of cell i in this row is slots[e] + i.
-      const std::size_t xr = std::size_t(j) * (nx - 1), yr = std::size_t(j) * nx;
-      Index* const slots[12] = {&xlo_[xr], &xlo_[xr + nx - 1], &xhi_[xr], &xhi_[xr + nx - 1],
-                                &ylo_[yr], &ylo_[yr + 1],      &yhi_[yr], &yhi_[yr + 1],
-                                &z_[yr],   &z_[yr + 1],        &z_[yr + nx], &z_[yr + nx + 1]};
-      // The corner bits of sample column i (x = 0 corners of a cell) and of i + 1 (x = 1).
-      int left = a0[i0] | a1[i0] << 2 | b0[i0] << 4 | b1[i0] << 6;
-      for (int i = i0; i < i1; ++i) {
-        const int right = a0[i + 1] | a1[i + 1] << 2 | b0[i + 1] << 4 | b1[i + 1] << 6;
-        const int config = left | right << 1;
-        left = right;
-        if (config == 0 || config == 255) continue;
-        Index vid[12];
-        std::uint16_t have = 0;
-        const std::uint8_t* e = t.edges[config];
-        for (int n = 0; n < 3 * t.count[config]; ++n) {
-          const int edge = e[n];
-          if (!(have >> edge & 1)) {
-            vid[edge] = vertex(edge, slots[edge] + i, i, j, k, rows);
-            have |= std::uint16_t(1u << edge);
-          }
-          out_.corners.push_back(vid[edge]);
-        }
-      }
+    if (k == 0) {
+      signs(lo, slo_, rlo_);
+      plane_vertices(lo, slo_.data(), rlo_.data(), k, xlo_.data(), ylo_.data());
     }
+    signs(hi, shi_, rhi_);
+    plane_vertices(hi, shi_.data(), rhi_.data(), k + 1, xhi_.data(), yhi_.data());
+    z_vertices(lo, hi, k);
+    triangles();
     xlo_.swap(xhi_);
     ylo_.swap(yhi_);
     slo_.swap(shi_);
@@ -267,35 +245,140 @@ class LayerExtractor {
       std::uint8_t* out = s.data() + std::size_t(j) * nx;
       for (int i = 0; i < nx; ++i) out[i] = row[i] < iso_;
       Row r{nx, -1, out[0], out[nx - 1]};
-      int i = 0;
-      while (i + 1 < nx && out[i] == out[i + 1]) ++i;
-      if (i + 1 < nx) {
-        r.first = i;
-        int l = nx - 2;
-        while (out[l] == out[l + 1]) --l;
-        r.last = l;
+      // The first and the last x-edge whose two signs differ, a word at a time.
+      for (int i = 0; i + 1 < nx; i += 8) {
+        const std::uint64_t d = changes(out, i, nx - 1);
+        if (d) {
+          r.first = i + (std::countr_zero(d) >> 3);
+          break;
+        }
       }
+      if (r.first < nx)
+        for (int i = (nx - 2) & ~7;; i -= 8) {
+          const std::uint64_t d = changes(out, i, nx - 1);
+          if (d) {
+            r.last = i + ((63 - std::countl_zero(d)) >> 3);
+            break;
+          }
+        }
       rows[j] = r;
     }
   }
 
-  // Edges 0, 1, 4, 5 lie in the lo layer (filled by the layer before), the others in the hi
-  // layer or between the two (filled now).
-  static constexpr std::uint16_t kLoEdges = 1u << 0 | 1u << 1 | 1u << 4 | 1u << 5;
+  static std::uint64_t word(const std::uint8_t* p) {
+    std::uint64_t w;
+    std::memcpy(&w, p, 8);
+    return w;
+  }
+  // A byte set for each x-edge i + b (b < 8, i + b < n) of sign row s whose ends differ.
+  static std::uint64_t changes(const std::uint8_t* s, int i, int n) {
+    std::uint64_t d = word(s + i) ^ word(s + i + 1);
+    if (n - i < 8) d &= (std::uint64_t(1) << (8 * (n - i))) - 1;
+    return d;
+  }
 
-  Index vertex(int edge, Index* slot, int i, int j, int k, const float* const* rows) {
-    const Index start = (kLoEdges >> edge & 1) ? lo_start_ : hi_start_;
-    if (*slot != kInvalidIndex && *slot >= start) return *slot;
-    const int a = kEdgeCorners[edge][0], b = kEdgeCorners[edge][1];
-    const float va = rows[a >> 1][i + (a & 1)], vb = rows[b >> 1][i + (b & 1)];
-    // Linear interpolation along the edge's axis, kept off the corners so no two vertices
-    // coincide.
-    const float t = std::clamp((iso_ - va) / (vb - va), 1e-4f, 1.0f - 1e-4f);
-    float c[3] = {float(i + (a & 1)), float(j + (a >> 1 & 1)), float(k + (a >> 2 & 1))};
-    c[edge >> 2] += t;
-    *slot = Index(out_.positions.size());
-    out_.positions.emplace_back(origin_[0] + spacing_ * c[0], origin_[1] + spacing_ * c[1], origin_[2] + spacing_ * c[2]);
-    return *slot;
+  // The samples [i0, i1) of two rows a and b between which a sign can change: outside it
+  // both rows keep their end signs, and those agree.
+  static std::array<int, 2> span(const Row& a, const Row& b, int nx) {
+    if (a.last < 0 && b.last < 0 && a.s0 == b.s0) return {0, 0};
+    const int i0 = a.s0 == b.s0 ? std::min(a.first, b.first) : 0;
+    const int i1 = a.s1 == b.s1 ? std::max(a.last, b.last) + 2 : nx;
+    return {i0, std::min(i1, nx)};
+  }
+
+  // Linear interpolation of the isovalue between values va and vb, kept off the ends so no
+  // two vertices coincide.
+  float crossing(float va, float vb) const { return std::clamp((iso_ - va) / (vb - va), 1e-4f, 1.0f - 1e-4f); }
+
+  Index add(float x, float y, float z) {
+    const Index id = Index(out_.positions.size());
+    out_.positions.emplace_back(origin_[0] + spacing_ * x, origin_[1] + spacing_ * y, origin_[2] + spacing_ * z);
+    return id;
+  }
+
+  // The vertices on the crossed x and y edges of sample layer k.
+  void plane_vertices(const float* v, const std::uint8_t* s, const Row* rows, int k, Index* xs, Index* ys) {
+    const int nx = nx_;
+    for (int j = 0; j < ny_; ++j) {
+      const std::uint8_t* sj = s + std::size_t(j) * nx;
+      const float* vj = v + std::size_t(j) * nx;
+      const Row& r = rows[j];
+      if (r.last >= 0) {
+        Index* xj = xs + std::size_t(j) * (nx - 1);
+        for_each_difference(sj, sj + 1, r.first, r.last + 1,
+                            [&](int i) { xj[i] = add(float(i) + crossing(vj[i], vj[i + 1]), float(j), float(k)); });
+      }
+      if (j + 1 < ny_) {
+        const auto [i0, i1] = span(r, rows[j + 1], nx);
+        Index* yj = ys + std::size_t(j) * nx;
+        for_each_difference(sj, sj + nx, i0, i1,
+                            [&](int i) { yj[i] = add(float(i), float(j) + crossing(vj[i], vj[i + nx]), float(k)); });
+      }
+    }
+  }
+
+  // The vertices on the crossed z edges between sample layers k and k + 1.
+  void z_vertices(const float* lo, const float* hi, int k) {
+    const int nx = nx_;
+    for (int j = 0; j < ny_; ++j) {
+      const auto [i0, i1] = span(rlo_[j], rhi_[j], nx);
+      const std::size_t o = std::size_t(j) * nx;
+      const float* a = lo + o;
+      const float* b = hi + o;
+      Index* zj = z_.data() + o;
+      for_each_difference(slo_.data() + o, shi_.data() + o, i0, i1,
+                          [&](int i) { zj[i] = add(float(i), float(j), float(k) + crossing(a[i], b[i])); });
+    }
+  }
+
+  void triangles() {
+    const FlatTable& t = flat_table();
+    const int nx = nx_;
+    for (int j = 0; j + 1 < ny_; ++j) {
+      const Row* r[4] = {&rlo_[j], &rlo_[j + 1], &rhi_[j], &rhi_[j + 1]};
+      const bool same_start = r[0]->s0 == r[1]->s0 && r[0]->s0 == r[2]->s0 && r[0]->s0 == r[3]->s0;
+      const bool same_end = r[0]->s1 == r[1]->s1 && r[0]->s1 == r[2]->s1 && r[0]->s1 == r[3]->s1;
+      int first = nx, last = -1;
+      for (const Row* q : r) {
+        first = std::min(first, q->first);
+        last = std::max(last, q->last);
+      }
+      if (last < 0 && same_start) continue;  // four uniform rows of one sign: nothing here
+      const int i0 = same_start ? first : 0;
+      const int i1 = same_end ? last + 1 : nx - 1;
+      const std::uint8_t* a0 = slo_.data() + std::size_t(j) * nx;
+      const std::uint8_t* a1 = a0 + nx;
+      const std::uint8_t* b0 = shi_.data() + std::size_t(j) * nx;
+      const std::uint8_t* b1 = b0 + nx;
+      // The vertex of cube edge e of cell i in this row is slots[e][i].
+      const std::size_t xr = std::size_t(j) * (nx - 1), yr = std::size_t(j) * nx;
+      const Index* const slots[12] = {&xlo_[xr], &xlo_[xr + nx - 1], &xhi_[xr], &xhi_[xr + nx - 1],
+                                      &ylo_[yr], &ylo_[yr + 1],      &yhi_[yr], &yhi_[yr + 1],
+                                      &z_[yr],   &z_[yr + 1],        &z_[yr + nx], &z_[yr + nx + 1]};
+      // The row's corners go to a buffer first, then to the mesh at once.
+      Index* w = row_.data();
+      // Eight cells at a time: the signs are bytes of 0 or 1, so shifted by their corner
+      // numbers and or-ed, each byte of the word is its cell's configuration.
+      for (int i = i0; i < i1; i += 8) {
+        std::uint64_t c = word(a0 + i) | word(a0 + i + 1) << 1 | word(a1 + i) << 2 | word(a1 + i + 1) << 3 |
+                          word(b0 + i) << 4 | word(b0 + i + 1) << 5 | word(b1 + i) << 6 | word(b1 + i + 1) << 7;
+        if (i1 - i < 8) {
+          // Cells past the span count as outside.
+          const std::uint64_t keep = (std::uint64_t(1) << (8 * (i1 - i))) - 1;
+          if ((c & keep) == keep) continue;  // all inside
+          c &= keep;
+        } else if (c == ~std::uint64_t(0)) {
+          continue;
+        }
+        for (int cell = i; c; c >>= 8, ++cell) {
+          const int config = int(c & 0xff);
+          if (config == 0 || config == 255) continue;
+          const std::uint8_t* e = t.edges[config];
+          for (int n = 0, m = 3 * t.count[config]; n < m; ++n) *w++ = slots[e[n]][cell];
+        }
+      }
+      out_.corners.insert(out_.corners.end(), row_.data(), w);
+    }
   }
 
   float iso_;
@@ -305,7 +388,7 @@ class LayerExtractor {
   std::vector<Index> xlo_, xhi_, ylo_, yhi_, z_;
   std::vector<std::uint8_t> slo_, shi_;
   std::vector<Row> rlo_, rhi_;
-  Index lo_start_ = 0, hi_start_ = 0;
+  std::vector<Index> row_;
 };
 
 void finish_faces(Mesh& m) {
