@@ -6,12 +6,17 @@
 //
 //   implicit_bench OUT_DIR   writes OUT_DIR/<field>_<n>.raw (float32, x fastest) and
 //                            OUT_DIR/facet.json with the timings
+//   implicit_bench --extract RAW NX NY NZ REPS
+//                            prints the best of REPS extractions of RAW, in seconds, and its
+//                            triangle count: implicit_peers.py calls it beside each peer's
+//                            timing, so that both are measured within seconds of each other
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/VolumeToMesh.h>
 #include <tbb/global_control.h>
 
 #include <chrono>
+#include <malloc.h>
 #include <cstdio>
 #include <fstream>
 #include <functional>
@@ -35,6 +40,7 @@ struct Field {
   std::string name;
   NodePtr node;
   BoundingBox box;
+  bool extraction = true;  // false: only the scene-meshing row at 256³
 };
 
 std::vector<Field> fields() {
@@ -42,6 +48,8 @@ std::vector<Field> fields() {
   std::vector<Field> f;
   f.push_back({"sphere", sphere(Vec3d::Zero(), 1), {Vec3d::Constant(-1.2), Vec3d::Constant(1.2)}});
   f.push_back({"torus", torus(Vec3d::Zero(), 1, 0.35, Vec3d(0, 0, 1)), {Vec3d(-1.45, -1.45, -0.45), Vec3d(1.45, 1.45, 0.45)}});
+  // The same torus in a cube, as a user who gives one box for every scene meshes it: 256³.
+  f.push_back({"torus in a cube", torus(Vec3d::Zero(), 1, 0.35, Vec3d(0, 0, 1)), {Vec3d::Constant(-1.45), Vec3d::Constant(1.45)}, false});
   const auto blob = blend(BlendMode::Union, 6, {sphere(Vec3d(-0.6, 0, 0), 1), sphere(Vec3d(0.8, 0, 0), 0.8)});
   const auto drill = transform(cylinder(Vec3d::Zero(), Vec3d(0, 0, 1), 0.3, 0), affine_matrix(Vec3d::Zero(), Vec3d(90, 0, 0), Vec3d::Ones()));
   const auto csg = csg_difference({blob, drill});
@@ -71,15 +79,54 @@ std::vector<float> sample(const Node& node, const Grid& g) {
   return v;
 }
 
+// Scene meshing: sampling with empty-space skipping and extraction, against dense sampling
+// plus extraction (both on all cores for the sampling); best of 3 each, interleaved.
+json scene_row(const Field& f, const Grid& g) {
+  Progress p;
+  ExtractStats st;
+  double skip = 1e30, dense = 1e30;
+  for (int rep = 0; rep < 3; ++rep) {
+    skip = std::min(skip, best_seconds(1, [&] { marching_cubes(*f.node, g, 0.0, 1e-4, p, &st, false); }));
+    dense = std::min(dense, best_seconds(1, [&] {
+                       const auto v = sample(*f.node, g);
+                       marching_cubes(v.data(), g, 0.0, p);
+                     }));
+  }
+  return {{"field", f.name}, {"samples", g.samples}, {"scene_skip_s", skip}, {"scene_dense_s", dense},
+          {"scene_evaluated", double(st.samples_evaluated) / double(st.samples)}};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 7 && std::string(argv[1]) == "--extract") {
+    // Repeated extractions in one process, as the peers are timed in Python's: freed memory
+    // stays in the heap, so the output's pages are not touched afresh each time (a first
+    // touch costs several µs a page on this machine). The scene rows below keep glibc's
+    // defaults, as the CLI and the server run: there a dense 256³ grid (67 MB, above glibc's
+    // 32 MB ceiling for reusing freed blocks) is mapped afresh by every job.
+    mallopt(M_MMAP_THRESHOLD, 1 << 30);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    Grid g;
+    for (int a = 0; a < 3; ++a) g.samples[a] = std::atoi(argv[3 + a]);
+    std::vector<float> v(g.num_samples());
+    std::ifstream(argv[2], std::ios::binary).read(reinterpret_cast<char*>(v.data()), std::streamsize(v.size() * sizeof(float)));
+    Progress p;
+    std::size_t tris = 0;
+    const double t = best_seconds(std::atoi(argv[6]), [&] { tris = marching_cubes(v.data(), g, 0.0, p).num_faces(); });
+    std::printf("%.9f %zu\n", t, tris);
+    return 0;
+  }
   const std::string dir = argc > 1 ? argv[1] : ".";
   openvdb::initialize();
   json out = json::array();
   for (const Field& f : fields()) {
     for (int n : {64, 128, 256}) {
       const Grid g = cube_grid(f.box, n);
+      if (!f.extraction) {
+        if (n == 256) out.push_back(scene_row(f, g));
+        continue;
+      }
       const std::vector<float> v = sample(*f.node, g);
       const std::string raw = dir + "/" + f.name + "_" + std::to_string(n) + ".raw";
       std::ofstream(raw, std::ios::binary).write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * sizeof(float)));
@@ -120,18 +167,8 @@ int main(int argc, char** argv) {
       json row = {{"field", f.name}, {"n", n}, {"samples", g.samples}, {"origin", {g.origin.x(), g.origin.y(), g.origin.z()}},
                   {"spacing", g.spacing}, {"raw", raw}, {"facet_s", t_facet}, {"facet_triangles", tris},
                   {"openvdb_1_s", t_vdb1}, {"openvdb_n_s", t_vdbn}, {"openvdb_triangles", vdb_tris}};
-      // Scene meshing: sampling with empty-space skipping and extraction, against dense
-      // sampling plus extraction (both on all cores for the sampling).
-      if (n == 256) {
-        ExtractStats st;
-        row["scene_skip_s"] = best_seconds(1, [&] { marching_cubes(*f.node, g, 0.0, 1e-4, p, &st, false); });
-        row["scene_dense_s"] = best_seconds(1, [&] {
-          const auto dense = sample(*f.node, g);
-          marching_cubes(dense.data(), g, 0.0, p);
-        });
-        row["scene_evaluated"] = double(st.samples_evaluated) / double(st.samples);
-      }
       out.push_back(row);
+      if (n == 256) out.push_back(scene_row(f, g));
       std::fprintf(stderr, "%s %d: facet %.4f s, openvdb %.4f / %.4f s\n", f.name.c_str(), n, t_facet, t_vdb1, t_vdbn);
     }
   }

@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <stdexcept>
 
 #include "core/mesh/errors.h"
@@ -217,12 +218,15 @@ class LayerExtractor {
   }
 
   // Cells between sample layers k (lo) and k + 1 (hi); layers come in order from k = 0.
-  void layer(const float* lo, const float* hi, int k) {
+  // Rows whose `uniform` entry is ±1 (where given) are known to hold no crossed edge and to
+  // lie wholly on that side of the isovalue; their values are not read.
+  void layer(const float* lo, const float* hi, int k, const std::int8_t* lo_uniform = nullptr,
+             const std::int8_t* hi_uniform = nullptr) {
     if (k == 0) {
-      signs(lo, slo_, rlo_);
+      signs(lo, slo_, rlo_, lo_uniform);
       plane_vertices(lo, slo_.data(), rlo_.data(), k, xlo_.data(), ylo_.data());
     }
-    signs(hi, shi_, rhi_);
+    signs(hi, shi_, rhi_, hi_uniform);
     plane_vertices(hi, shi_.data(), rhi_.data(), k + 1, xhi_.data(), yhi_.data());
     z_vertices(lo, hi, k);
     triangles();
@@ -238,11 +242,17 @@ class LayerExtractor {
     std::uint8_t s0, s1;  // the signs at the row's ends
   };
 
-  void signs(const float* v, std::vector<std::uint8_t>& s, std::vector<Row>& rows) const {
+  void signs(const float* v, std::vector<std::uint8_t>& s, std::vector<Row>& rows, const std::int8_t* uniform) const {
     const int nx = nx_;
     for (int j = 0; j < ny_; ++j) {
       const float* row = v + std::size_t(j) * nx;
       std::uint8_t* out = s.data() + std::size_t(j) * nx;
+      if (uniform && uniform[j] != 0) {
+        const std::uint8_t in = uniform[j] < 0;
+        std::memset(out, in, std::size_t(nx));
+        rows[j] = Row{nx, -1, in, in};
+        continue;
+      }
       for (int i = 0; i < nx; ++i) out[i] = row[i] < iso_;
       Row r{nx, -1, out[0], out[nx - 1]};
       // The first and the last x-edge whose two signs differ, a word at a time.
@@ -451,7 +461,9 @@ Mesh marching_cubes(const Node& field, const Grid& grid, double iso, double grad
   st.samples = grid.num_samples();
   st.blocks = block.size();
   std::uint64_t skipped = 0;
-  if (field.is_distance_bound()) {
+  const bool bound = field.is_distance_bound();
+  const double h = grid.spacing;
+  if (bound) {
     progress.update("skip empty space", 0.0);
 #pragma omp parallel for schedule(dynamic, 4) reduction(+ : skipped)
     for (int kb = 0; kb < bz; ++kb)
@@ -478,57 +490,126 @@ Mesh marching_cubes(const Node& field, const Grid& grid, double iso, double grad
     return n;
   };
   const std::size_t layer_size = std::size_t(nx) * ny;
-  std::vector<float> lo(layer_size), hi(layer_size);
+  // Sampling runs a layer ahead of extraction: while one thread extracts the cells between
+  // sample layers k and k + 1, the others (OpenMP tasks) sample layer k + 2, and the
+  // extracting thread joins them when it is done. Three layers in turn, each with:
+  struct Layer {
+    std::vector<float> values;
+    // Per row: ±1 when every block holding it is skipped (it is then left unwritten, wholly
+    // on that side), 0 when it is sampled.
+    std::vector<std::int8_t> uniform;
+    // Per block of the layer's block rows: 0 when any block holding the layer there is
+    // active, else the sign of the field there.
+    std::vector<std::int8_t> plane;
+    std::vector<std::uint32_t> evaluated;  // per row, samples evaluated
+  } ring[3];
+  for (Layer& l : ring) {
+    l.values.resize(layer_size);
+    l.uniform.resize(ny);
+    l.plane.resize(std::size_t(bx) * by);
+    l.evaluated.resize(ny);
+  }
+  // Skipped blocks that touch agree on their sign (their shared face holds no surface), so
+  // combining states keeps any 0 and otherwise either sign.
+  auto combine = [](std::int8_t a, std::int8_t b) -> std::int8_t { return a == 0 || b == 0 ? 0 : a; };
   std::uint64_t evaluated = 0;
-  auto sample_layer = [&](int k, std::vector<float>& dst) {
+  auto count_layer = [&](int k) {
+    for (std::uint32_t c : ring[k % 3].evaluated) evaluated += c;
+  };
+  // Row j of sample layer k.
+  auto sample_row = [&](int k, int j) {
+    Layer& layer = ring[k % 3];
+    int jbs[2] = {0, 0};
+    const int njb = blocks_of(j, by, jbs);
+    // Per block column: 0 when any block holding this row there is active, else its sign.
+    std::int8_t column[kMaxBlocks];
+    bool any_active = false;
+    const std::int8_t* p0 = layer.plane.data() + std::size_t(jbs[0]) * bx;
+    const std::int8_t* p1 = layer.plane.data() + std::size_t(jbs[njb - 1]) * bx;
+    for (int ib = 0; ib < bx; ++ib) {
+      column[ib] = combine(p0[ib], p1[ib]);
+      any_active |= column[ib] == 0;
+    }
+    layer.uniform[j] = any_active ? 0 : column[0];
+    layer.evaluated[j] = 0;
+    if (!any_active) return;
+    float* row = layer.values.data() + std::size_t(j) * nx;
+    // Within active blocks, a distance bound also skips along the row: after a sample p
+    // with |f(p) − iso| = d, a sample q whose own neighbours all lie within d of p (the
+    // farthest, |q − p| + h away) is on p's side with every neighbour, so no crossed edge
+    // touches it and it needs only that side: it gets p's sign at magnitude d − |q − p|
+    // (at least h), which no interpolation ever reads. Crossed edges keep exact values at
+    // both ends, so the mesh is the one dense sampling gives.
+    std::uint32_t count = 0;
+    int traced = -1;
+    double traced_d = 0;
+    auto eval = [&](int i) {
+      if (traced >= 0) {
+        const double gap = (i - traced) * h;
+        if (gap + h < std::abs(traced_d) * (1 - 1e-9)) {
+          row[i] = float(iso + (traced_d > 0 ? 1 : -1) * (std::abs(traced_d) - gap));
+          return;
+        }
+      }
+      const double v = field.value(grid.point(i, j, k));
+      row[i] = float(v);
+      ++count;
+      if (bound) {
+        traced = i;
+        traced_d = v - iso;
+      }
+    };
+    // Column ib holds samples ib·B … ib·B + B (the last one shared with the next column).
+    for (int ib = 0; ib < bx; ++ib) {
+      const int s0 = ib * B, s1 = ib + 1 == bx ? nx - 1 : s0 + B - 1;
+      if (column[ib] == 0) {
+        for (int i = s0; i <= s1; ++i) eval(i);
+        continue;
+      }
+      const float fill = float(iso) + (column[ib] > 0 ? 1e30f : -1e30f);  // no crossing can reach it
+      if (ib > 0 && column[ib - 1] == 0) eval(s0);
+      else row[s0] = fill;
+      std::fill(row + s0 + 1, row + s1 + 1, fill);
+    }
+    layer.evaluated[j] = count;
+  };
+  // Spawns the tasks that sample layer k.
+  auto sample_layer = [&](int k) {
     int kbs[2];
     const int nkb = blocks_of(k, bz, kbs);
-    std::uint64_t count = 0;
-#pragma omp parallel for schedule(dynamic, 8) reduction(+ : count)
-    for (int j = 0; j < ny; ++j) {
-      int jbs[2];
-      const int njb = blocks_of(j, by, jbs);
-      // Per block column: 0 when any block holding this row there is active, else its sign.
-      std::int8_t column[kMaxBlocks];
-      for (int ib = 0; ib < bx; ++ib) {
-        std::int8_t state = 1;
-        for (int a = 0; a < nkb && state != 0; ++a)
-          for (int b = 0; b < njb && state != 0; ++b) {
-            const std::int8_t s = block[(std::size_t(kbs[a]) * by + jbs[b]) * bx + ib];
-            state = s == 0 ? 0 : s;
-          }
-        column[ib] = state;
-      }
-      float* row = dst.data() + std::size_t(j) * nx;
-      auto eval = [&](int i) {
-        row[i] = float(field.value(grid.point(i, j, k)));
-        ++count;
-      };
-      // Column ib holds samples ib·B … ib·B + B (the last one shared with the next column).
-      for (int ib = 0; ib < bx; ++ib) {
-        const int s0 = ib * B, s1 = ib + 1 == bx ? nx - 1 : s0 + B - 1;
-        if (column[ib] == 0) {
-          for (int i = s0; i <= s1; ++i) eval(i);
-          continue;
-        }
-        const float fill = float(iso) + (column[ib] > 0 ? 1e30f : -1e30f);  // no crossing can reach it
-        if (ib > 0 && column[ib - 1] == 0) eval(s0);
-        else row[s0] = fill;
-        std::fill(row + s0 + 1, row + s1 + 1, fill);
-      }
-    }
-    evaluated += count;
+    const std::size_t n = std::size_t(bx) * by;
+    std::int8_t* plane = ring[k % 3].plane.data();
+    for (std::size_t b = 0; b < n; ++b)
+      plane[b] = nkb == 2 ? combine(block[kbs[0] * n + b], block[kbs[1] * n + b]) : block[kbs[0] * n + b];
+#pragma omp taskloop grainsize(16) nogroup default(shared)
+    for (int j = 0; j < ny; ++j) sample_row(k, j);
   };
 
   Mesh out;
   LayerExtractor ex(grid, iso, out);
-  sample_layer(0, lo);
-  for (int k = 0; k + 1 < nz; ++k) {
-    progress.update("marching cubes", double(k) / (nz - 1));
-    sample_layer(k + 1, hi);
-    ex.layer(lo.data(), hi.data(), k);
-    lo.swap(hi);
+  std::exception_ptr error;
+#pragma omp parallel default(shared)
+#pragma omp single
+  {
+    sample_layer(0);
+    sample_layer(1);
+#pragma omp taskwait
+    count_layer(0);
+    count_layer(1);
+    for (int k = 0; k + 1 < nz && !error; ++k) {
+      if (k + 2 < nz) sample_layer(k + 2);
+      try {
+        progress.update("marching cubes", double(k) / (nz - 1));
+        const Layer &lo = ring[k % 3], &hi = ring[(k + 1) % 3];
+        ex.layer(lo.values.data(), hi.values.data(), k, lo.uniform.data(), hi.uniform.data());
+      } catch (...) {
+        error = std::current_exception();
+      }
+#pragma omp taskwait
+      if (k + 2 < nz) count_layer(k + 2);
+    }
   }
+  if (error) std::rethrow_exception(error);
   finish_faces(out);
   st.samples_evaluated = evaluated;
   if (normals) {

@@ -12,10 +12,16 @@
 // the grid. Each crossed grid edge gets one vertex, shared by the cubes around it, placed by
 // linear interpolation of the isovalue.
 //
+// Extraction goes a layer of cells at a time, as in Flying Edges: signs first, a row's cells
+// visited only between its first and last sign change, eight cells to a machine word.
+//
 // Sampling a scene: where its field is a distance bound (scene.h), the grid is cut into
 // blocks of 4³ cells and a block whose centre is farther from the surface than its half
-// diagonal is never sampled: it cannot hold the surface. Cost then follows the surface
-// area, not the volume. Samples are evaluated on all cores (OpenMP).
+// diagonal is never sampled: it cannot hold the surface. Within the other blocks, a sample's
+// bound also skips the samples after it along the row that it proves far from the surface.
+// Cost then follows the surface area, not the volume, and the mesh is the one dense
+// sampling gives. Samples are evaluated on all cores (OpenMP tasks), a layer ahead of the
+// extraction, which runs beside them.
 
 #include <array>
 #include <cstdint>

@@ -301,27 +301,41 @@ TEST(MarchingCubes, GyroidInteriorEdgesHaveTwoFaces) {
 }
 
 TEST(MarchingCubes, SkippingEmptySpaceSamplesLittleAndChangesNothing) {
-  const auto s = sphere(Vec3d::Zero(), 1);
-  const Grid g = make_grid(padded(*s, 0.2), 128);
-  ExtractStats st;
-  Progress p;
-  const Mesh skipped = marching_cubes(*s, g, 0.0, 1e-4, p, &st, false);
-  EXPECT_GT(st.blocks_skipped, st.blocks / 2);
-  EXPECT_LT(double(st.samples_evaluated), 0.35 * double(st.samples));
-  // Dense sampling gives the same mesh.
-  std::vector<float> dense(g.num_samples());
-  for (int k = 0; k < g.samples[2]; ++k)
-    for (int j = 0; j < g.samples[1]; ++j)
-      for (int i = 0; i < g.samples[0]; ++i)
-        dense[(std::size_t(k) * g.samples[1] + j) * g.samples[0] + i] = float(s->value(g.point(i, j, k)));
-  const Mesh full = marching_cubes(dense.data(), g, 0.0, p);
-  ASSERT_EQ(full.num_vertices(), skipped.num_vertices());
-  EXPECT_EQ(full.corners, skipped.corners);
-  EXPECT_EQ(full.positions, skipped.positions);
+  // An exact distance, and bounds from CSG, a blend and a rotation of them.
+  const auto blob = blend(BlendMode::Union, 6, {sphere(Vec3d(-0.6, 0, 0), 1), sphere(Vec3d(0.8, 0, 0), 0.8)});
+  const auto drill = transform(cylinder(Vec3d::Zero(), Vec3d(0, 0, 1), 0.3, 0), affine_matrix(Vec3d::Zero(), Vec3d(90, 0, 0), Vec3d::Ones()));
+  const struct {
+    NodePtr node;
+    double evaluated;  // at most this part of the samples
+  } cases[] = {{sphere(Vec3d::Zero(), 1), 0.12},
+               {torus(Vec3d::Zero(), 1, 0.35, Vec3d(0, 0, 1)), 0.25},
+               {csg_difference({blob, drill}), 0.2}};
+  for (const auto& c : cases) {
+    const Node& s = *c.node;
+    const Grid g = make_grid(padded(s, 0.2), 128);
+    ExtractStats st;
+    Progress p;
+    const Mesh skipped = marching_cubes(s, g, 0.0, 1e-4, p, &st, false);
+    EXPECT_GT(st.blocks_skipped, st.blocks / 2);
+    EXPECT_LT(double(st.samples_evaluated), c.evaluated * double(st.samples));
+    // Dense sampling gives the same mesh.
+    std::vector<float> dense(g.num_samples());
+    for (int k = 0; k < g.samples[2]; ++k)
+      for (int j = 0; j < g.samples[1]; ++j)
+        for (int i = 0; i < g.samples[0]; ++i)
+          dense[(std::size_t(k) * g.samples[1] + j) * g.samples[0] + i] = float(s.value(g.point(i, j, k)));
+    const Mesh full = marching_cubes(dense.data(), g, 0.0, p);
+    ASSERT_EQ(full.num_vertices(), skipped.num_vertices());
+    EXPECT_EQ(full.corners, skipped.corners);
+    EXPECT_EQ(full.positions, skipped.positions);
+    EXPECT_GT(full.num_faces(), 1000u);
+  }
   // A field without a distance bound is sampled everywhere.
   Eigen::Matrix4d q = Eigen::Matrix4d::Identity();
   q(3, 3) = -1;
-  marching_cubes(*quadric(q), g, 0.0, 1e-4, p, &st, false);
+  ExtractStats st;
+  Progress p;
+  marching_cubes(*quadric(q), make_grid(BoundingBox{Vec3d::Constant(-1.2), Vec3d::Constant(1.2)}, 64), 0.0, 1e-4, p, &st, false);
   EXPECT_EQ(st.samples_evaluated, st.samples);
 }
 
