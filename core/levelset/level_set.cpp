@@ -1,6 +1,7 @@
 #include "core/levelset/level_set.h"
 
 #include <algorithm>
+#include <bit>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -219,6 +220,23 @@ void LevelSet::for_each_active(F&& f) const {
 }
 
 template <class F>
+void LevelSet::for_each_live(F&& f) const {
+  const long n = long(blocks_.size());
+#pragma omp parallel for schedule(static)
+  for (long s = 0; s < n; ++s) {
+    const auto [bi, bj, bk] = blocks_[std::size_t(s)];
+    for (int row = 0; row < kBlockRows; ++row) {
+      const std::size_t first = std::size_t(s) * kBlockVoxels + std::size_t(row) * kBlock;
+      const int y = row & (kBlock - 1), z = row / kBlock;
+      for (unsigned b = live_bits(first); b; b &= b - 1) {
+        const int x = std::countr_zero(b);
+        f(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, first + std::size_t(x));
+      }
+    }
+  }
+}
+
+template <class F>
 double LevelSet::step(F&& update, bool local) {
   // One pass: the update, clamped to the band, and how far the zero set moved (the largest
   // change next to it). A local scheme's pass leaves the samples outside live_ as they are.
@@ -231,19 +249,21 @@ double LevelSet::step(F&& update, bool local) {
   for (long s = 0; s < n; ++s) {
     const auto [bi, bj, bk] = blocks_[std::size_t(s)];
     const std::size_t base = std::size_t(s) * kBlockVoxels;
-    for (int z = 0; z < kBlock; ++z)
-      for (int y = 0; y < kBlock; ++y)
-        for (int x = 0; x < kBlock; ++x) {
-          const std::size_t slot = base + std::size_t((z * kBlock + y) * kBlock + x);
-          const float old = data_[slot];
-          if (local && !live(slot)) {
-            spare_[slot] = old;
-            continue;
-          }
-          const float v = std::clamp(float(update(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, old, slot)), -bound, bound);
-          spare_[slot] = v;
-          if (std::abs(old) < close) most = std::max(most, std::abs(v - old));
-        }
+    for (int row = 0; row < kBlockRows; ++row) {
+      const std::size_t first = base + std::size_t(row) * kBlock;
+      // A row's live samples (bit x: sample x); the others keep their values.
+      const unsigned bits = local ? live_bits(first) : 0xffu;
+      if (bits != 0xffu) std::copy_n(&data_[first], kBlock, &spare_[first]);
+      const int y = row & (kBlock - 1), z = row / kBlock;
+      for (unsigned b = bits; b; b &= b - 1) {
+        const int x = std::countr_zero(b);
+        const std::size_t slot = first + std::size_t(x);
+        const float old = data_[slot];
+        const float v = std::clamp(float(update(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, old, slot)), -bound, bound);
+        spare_[slot] = v;
+        if (std::abs(old) < close) most = std::max(most, std::abs(v - old));
+      }
+    }
   }
   std::swap(data_, spare_);
   return most;
@@ -573,8 +593,7 @@ void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcel
   reinit_speed_.resize(data_.size());
   reinit_pinned_.resize(data_.size());
   // (The samples outside live_, which the iterations leave as they are, need neither.)
-  for_each_active([&](int i, int j, int k, std::size_t slot) {
-    if (!live(slot)) return;
+  for_each_live([&](int i, int j, int k, std::size_t slot) {
     const double p = data_[slot];
     reinit_speed_[slot] = float(p / std::sqrt(p * p + h * h));
     float& pin = reinit_pinned_[slot];

@@ -163,6 +163,8 @@ class LevelSet {
   }
   //! Runs f(i, j, k, slot) for every active sample, blocks in parallel.
   template <class F> void for_each_active(F&& f) const;
+  //! The same over the live samples only (all of them where live_ is empty).
+  template <class F> void for_each_live(F&& f) const;
   //! One explicit step computed from the current values into the spare buffer (clamped to
   //! the band), then swapped; returns how far the zero set moved at most. `update(i, j, k,
   //! φ, slot)` gives a sample's new value.
@@ -174,10 +176,9 @@ class LevelSet {
   //! front moves less than that, so under a local scheme the others keep the edge value.
   //! Marked at each rebuild and at the start of each local operation; empty when dense.
   void mark_live(bool motion);
-  //! Whether the sample in `slot` is live (always, when dense): its bit in its row's byte.
-  bool live(std::size_t slot) const {
-    return live_.empty() || (live_[slot / kBlock] >> (slot & (kBlock - 1)) & 1);
-  }
+  //! The live samples of the block row starting at `first` (bit x: sample first + x; all of
+  //! them when dense): one byte per row.
+  unsigned live_bits(std::size_t first) const { return live_.empty() ? 0xffu : live_[first / kBlock]; }
   //! One semi-Lagrangian step (RK2 backtrace, tricubic or trilinear); returns the front's motion.
   double advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic = true,
                      const std::function<Vec3d(int, int, int)>* at_sample = nullptr);
