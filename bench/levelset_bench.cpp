@@ -7,6 +7,7 @@
 //   levelset_bench DATA_DIR     prints markdown tables
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/LevelSetFilter.h>
+#include <openvdb/tools/LevelSetMeasure.h>
 #include <openvdb/tools/LevelSetMorph.h>
 #include <openvdb/tools/LevelSetSphere.h>
 #include <openvdb/tools/MeshToVolume.h>
@@ -111,21 +112,31 @@ int main(int argc, char** argv) {
         row("mean curvature, 10 iterations", ours, peer);
       }
       {
-        // Toward a sphere, for a time of 2 voxels of motion at unit speed.
+        // Toward a sphere, until the front has moved 2 voxels where the target is far. The
+        // two speeds differ in scale: Facet's is −φ_target / (3 h) clamped to [−1, 1], so a
+        // time of 2h; OpenVDB's is φ_source − φ_target in model units, which at the front is
+        // −φ_target, at most its target's background (3 h) in size: a time of 2h / (3h).
         auto copy = vdb->deepCopy();
         auto target = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(float(radius), openvdb::Vec3f(float(centre.x()), float(centre.y()), float(centre.z())), float(h), 3.0f);
         openvdb::tools::LevelSetMorphing<openvdb::FloatGrid> morph(*copy, *target);
         std::size_t peer_steps = 0;
-        const double peer = seconds([&] { peer_steps = morph.advect(0, 2 * h); });
+        const double peer_time = 2 * h / double(target->background());
+        const double peer = seconds([&] { peer_steps = morph.advect(0, float(peer_time)); });
         levelset::LevelSet mine = ls;
         const auto sphere = implicit::sphere(centre, radius);
         levelset::LevelSet::StepReport mine_steps;
         const double ours = seconds([&] { mine_steps = mine.morph(*sphere, 2 * h, p); });
-        row("morph toward a sphere, 2 voxels", ours, peer);
-        // The two do not do the same work for the same time: OpenVDB's speed is φ_source −
-        // φ_target in model units, so a time of 2h moves its front by a small part of a
-        // voxel in few steps, where Facet's speed is clamped to 1 and moves it up to 2
-        // voxels. Per step, then, each with its own count (and Facet's band upkeep in its).
+        // How far each went: the enclosed volume before and after (the sphere is larger).
+        const double vdb_before = openvdb::tools::levelSetVolume(*vdb), vdb_after = openvdb::tools::levelSetVolume(*copy);
+        const double our_before = ls.volume(), our_after = mine.volume();
+        char what[160];
+        std::fprintf(stderr, "%s %d³ morph: volume Facet %.6g → %.6g, OpenVDB %.6g → %.6g\n", m.name.c_str(), n, our_before, our_after,
+                     vdb_before, vdb_after);
+        std::snprintf(what, sizeof what, "morph toward a sphere, front 2 voxels on (volume %+.1f%% / %+.1f%%)",
+                      100 * (our_after / our_before - 1), 100 * (vdb_after / vdb_before - 1));
+        row(what, ours, peer);
+        // Per step, each with its own count (Facet's band upkeep in its steps, OpenVDB's
+        // tracking in its).
         char label[128];
         std::snprintf(label, sizeof label, "morph, per step (Facet %d steps, OpenVDB %zu)", mine_steps.steps, peer_steps);
         row(label, ours / std::max(1, mine_steps.steps), peer / double(std::max<std::size_t>(1, peer_steps)));
