@@ -133,13 +133,41 @@ double SurfaceDistance::distance(const Vec3d& p) const {
 // ---------------------------------------------------------------- winding numbers
 
 namespace {
-// The solid angle of triangle (a, b, c) seen from the origin (Van Oosterom and Strackee).
-double solid_angle(const Vec3d& a, const Vec3d& b, const Vec3d& c) {
-  const double la = a.norm(), lb = b.norm(), lc = c.norm();
-  const double det = a.dot(b.cross(c));
-  const double div = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
-  return 2 * std::atan2(det, div);
-}
+// Half the solid angle of triangle (a, b, c) seen from the origin is the argument of
+// div + i·det (Van Oosterom and Strackee). A sum of them is the argument of the product of
+// those numbers plus 2π for each time the product's angle passes π: one atan2 for a whole
+// query instead of one per triangle.
+class HalfAngleSum {
+ public:
+  void add(const Vec3d& a, const Vec3d& b, const Vec3d& c) {
+    const double la = a.norm(), lb = b.norm(), lc = c.norm();
+    const double det = a.dot(b.cross(c));
+    const double div = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+    if (det == 0 && div == 0) return;  // seen from its own edge: no angle, as atan2(0, 0)
+    const double x = x_ * div - y_ * det, y = x_ * det + y_ * div;
+    // Each factor turns the product by at most π, so the angle passed π exactly when the
+    // product moved between the half planes the other way round from its turn: counter-
+    // clockwise (det > 0) from y ≥ 0 to y < 0, or clockwise (det < 0) from y < 0 to y ≥ 0.
+    if (det > 0 && y_ >= 0 && y < 0) ++turns_;
+    else if (det < 0 && y_ < 0 && y >= 0) --turns_;
+    x_ = x;
+    y_ = y;
+    // The factors' sizes go with the cube of the distance: every few, the product is scaled
+    // back to about 1 by a power of two (exact, and no division in the chain of products).
+    if (++count_ % 8 == 0) {
+      int e = 0;
+      std::frexp(std::max(std::abs(x_), std::abs(y_)), &e);
+      x_ = std::ldexp(x_, -e);
+      y_ = std::ldexp(y_, -e);
+    }
+  }
+  double angle() const { return std::atan2(y_, x_) + 2 * std::numbers::pi * turns_; }
+
+ private:
+  double x_ = 1, y_ = 0;
+  int turns_ = 0;
+  unsigned count_ = 0;
+};
 }  // namespace
 
 WindingNumber::WindingNumber(const std::vector<std::array<Vec3d, 3>>& triangles, double beta)
@@ -202,7 +230,8 @@ WindingNumber::WindingNumber(const std::vector<std::array<Vec3d, 3>>& triangles,
 
 double WindingNumber::operator()(const Vec3d& p) const {
   if (nodes_.empty()) return 0;
-  double omega = 0;
+  double omega = 0;  // the dipoles' solid angles
+  HalfAngleSum exact;  // the nearby triangles', halved
   std::uint32_t stack[128];
   int top = 0;
   stack[top++] = 0;
@@ -213,13 +242,13 @@ double WindingNumber::operator()(const Vec3d& p) const {
     if (d > beta_ * n.radius) {
       omega += n.area.dot(r) / (d * d * d);  // the cluster as a dipole
     } else if (n.left == 0 || top + 2 > 128) {
-      for (std::uint32_t t = n.begin; t < n.end; ++t) omega += solid_angle(tris_[t][0] - p, tris_[t][1] - p, tris_[t][2] - p);
+      for (std::uint32_t t = n.begin; t < n.end; ++t) exact.add(tris_[t][0] - p, tris_[t][1] - p, tris_[t][2] - p);
     } else {
       stack[top++] = n.left;
       stack[top++] = n.right;
     }
   }
-  return omega / (4 * std::numbers::pi);
+  return (omega + 2 * exact.angle()) / (4 * std::numbers::pi);
 }
 
 double WindingNumber::distance(const Vec3d& p, double limit) const {

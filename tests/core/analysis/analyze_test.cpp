@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "core/analysis/curvature.h"
+#include "core/analysis/distance.h"
 #include "core/analysis/measures.h"
 #include "core/io/mesh_io.h"
 #include "tests/test_meshes.h"
@@ -139,6 +140,40 @@ TEST(Analyze, CancelledAnalysisThrows) {
   Progress p;
   p.cancel();
   EXPECT_THROW(analyze(testing::icosphere(2), {}, p), Cancelled);
+}
+
+TEST(WindingNumber, ProductOfHalfAnglesEqualsTheSumOfSolidAngles) {
+  // The winding number sums the nearby triangles' solid angles as the argument of a product
+  // of complex numbers with its turns counted; against the plain per-triangle atan2 sum, on
+  // an open mesh (the bunny's holes) at points far off, near and very near the surface.
+  const Mesh bunny = io::read_mesh_file(testing::data_path("bun_zipper.ply"));
+  const auto tris = triangle_soup(bunny);
+  const WindingNumber exact(tris, 1e30);  // every cluster triangle by triangle
+  const WindingNumber fast(tris);
+  auto by_atan2 = [&](const Vec3d& p) {
+    double sum = 0;
+    for (const auto& t : tris) {
+      const Vec3d a = t[0] - p, b = t[1] - p, c = t[2] - p;
+      const double la = a.norm(), lb = b.norm(), lc = c.norm();
+      sum += 2 * std::atan2(a.dot(b.cross(c)), la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb);
+    }
+    return sum / (4 * std::numbers::pi);
+  };
+  std::vector<Vec3d> points;
+  for (std::size_t f = 0; f < tris.size(); f += 997) {
+    const auto& t = tris[f];
+    const Vec3d centre = (t[0] + t[1] + t[2]) / 3, n = (t[1] - t[0]).cross(t[2] - t[0]).normalized();
+    for (double d : {-1e-2, -1e-4, 1e-4, 1e-2, 5e-2}) points.push_back(centre + d * n);
+  }
+  int inside = 0;
+  for (const Vec3d& p : points) {
+    const double w = by_atan2(p);
+    EXPECT_NEAR(exact(p), w, 1e-9);
+    EXPECT_NEAR(fast(p), w, 0.1);  // first-order dipoles for far clusters: well within ½
+    inside += w > 0.5;
+  }
+  EXPECT_GT(inside, int(points.size()) / 5);  // both sides were sampled
+  EXPECT_LT(inside, int(points.size()) * 4 / 5);
 }
 
 }  // namespace
