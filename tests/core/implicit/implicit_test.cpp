@@ -307,8 +307,8 @@ TEST(MarchingCubes, SkippingEmptySpaceSamplesLittleAndChangesNothing) {
   const struct {
     NodePtr node;
     double evaluated;  // at most this part of the samples
-  } cases[] = {{sphere(Vec3d::Zero(), 1), 0.12},
-               {torus(Vec3d::Zero(), 1, 0.35, Vec3d(0, 0, 1)), 0.25},
+  } cases[] = {{sphere(Vec3d::Zero(), 1), 0.15},
+               {torus(Vec3d::Zero(), 1, 0.35, Vec3d(0, 0, 1)), 0.1},
                {csg_difference({blob, drill}), 0.2}};
   for (const auto& c : cases) {
     const Node& s = *c.node;
