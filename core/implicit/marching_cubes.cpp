@@ -167,16 +167,26 @@ const FlatTable& flat_table() {
   return t;
 }
 
-// Calls fn(i) for each i in [i0, i1) where bytes a[i] and b[i] (each 0 or 1) differ, eight
-// at a time; a and b must be readable up to i1 + 7.
+// Eight sign bytes (each 0 or 1) as a word.
+inline std::uint64_t word(const std::uint8_t* p) {
+  std::uint64_t w;
+  std::memcpy(&w, p, 8);
+  return w;
+}
+
+// A byte set for each i + o (o < 8, i + o < n) where bytes a[i + o] and b[i + o] differ.
+inline std::uint64_t differences(const std::uint8_t* a, const std::uint8_t* b, int i, int n) {
+  std::uint64_t d = word(a + i) ^ word(b + i);
+  if (n - i < 8) d &= (std::uint64_t(1) << (8 * (n - i))) - 1;
+  return d;
+}
+
+// Calls fn(i) for each i in [i0, i1) where bytes a[i] and b[i] differ, eight at a time; a
+// and b must be readable up to i1 + 7.
 template <class F>
 inline void for_each_difference(const std::uint8_t* a, const std::uint8_t* b, int i0, int i1, F&& fn) {
   for (int i = i0; i < i1; i += 8) {
-    std::uint64_t x, y;
-    std::memcpy(&x, a + i, 8);
-    std::memcpy(&y, b + i, 8);
-    std::uint64_t d = x ^ y;
-    if (i1 - i < 8) d &= (std::uint64_t(1) << (8 * (i1 - i))) - 1;
+    std::uint64_t d = differences(a, b, i, i1);
     while (d) {
       fn(i + (std::countr_zero(d) >> 3));
       d &= d - 1;
@@ -257,7 +267,7 @@ class LayerExtractor {
       Row r{nx, -1, out[0], out[nx - 1]};
       // The first and the last x-edge whose two signs differ, a word at a time.
       for (int i = 0; i + 1 < nx; i += 8) {
-        const std::uint64_t d = changes(out, i, nx - 1);
+        const std::uint64_t d = differences(out, out + 1, i, nx - 1);
         if (d) {
           r.first = i + (std::countr_zero(d) >> 3);
           break;
@@ -265,7 +275,7 @@ class LayerExtractor {
       }
       if (r.first < nx)
         for (int i = (nx - 2) & ~7;; i -= 8) {
-          const std::uint64_t d = changes(out, i, nx - 1);
+          const std::uint64_t d = differences(out, out + 1, i, nx - 1);
           if (d) {
             r.last = i + ((63 - std::countl_zero(d)) >> 3);
             break;
@@ -273,18 +283,6 @@ class LayerExtractor {
         }
       rows[j] = r;
     }
-  }
-
-  static std::uint64_t word(const std::uint8_t* p) {
-    std::uint64_t w;
-    std::memcpy(&w, p, 8);
-    return w;
-  }
-  // A byte set for each x-edge i + b (b < 8, i + b < n) of sign row s whose ends differ.
-  static std::uint64_t changes(const std::uint8_t* s, int i, int n) {
-    std::uint64_t d = word(s + i) ^ word(s + i + 1);
-    if (n - i < 8) d &= (std::uint64_t(1) << (8 * (n - i))) - 1;
-    return d;
   }
 
   // The samples [i0, i1) of two rows a and b between which a sign can change: outside it
