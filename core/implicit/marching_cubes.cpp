@@ -536,10 +536,10 @@ Mesh marching_cubes(const Node& field, const Grid& grid, double iso, double grad
     // with |f(p) − iso| = d, a sample q whose own neighbours all lie within d of p (the
     // farthest, |q − p| + h away) is on p's side with every neighbour, so no crossed edge
     // touches it and it needs only that side: it gets p's sign at magnitude d − |q − p|,
-    // which no interpolation ever reads. Crossed edges keep exact values at
-    // both ends, so the mesh is the one dense sampling gives. Only half of d is trusted: a
-    // margin for bounds that are nearly distances rather than strictly below them (a level
-    // set whose |∇φ| drifted above 1 in motion, a blend's inside).
+    // which no interpolation ever reads. Crossed edges keep exact values at both ends, so
+    // the mesh is the one dense sampling gives. Only half of d is trusted: a margin for
+    // bounds that are nearly distances rather than strictly below them (a level set whose
+    // |∇φ| drifted above 1 in motion, a blend's inside).
     std::uint32_t count = 0;
     int traced = -1;
     double traced_d = 0;
