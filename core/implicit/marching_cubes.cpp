@@ -399,6 +399,18 @@ class LayerExtractor {
   std::vector<Index> row_;
 };
 
+// Spawns OpenMP tasks that call work(r) for r in [0, rows), 16 rows to a task, each with
+// its own copy of `work`; the caller waits for them (taskwait). (Plain tasks: clang 14
+// fails to compile a taskloop in the lambda that spawns them.)
+template <class F>
+void spawn_rows(int rows, F work) {
+  for (int r0 = 0; r0 < rows; r0 += 16) {
+    const int r1 = std::min(rows, r0 + 16);
+#pragma omp task default(none) firstprivate(r0, r1, work)
+    for (int r = r0; r < r1; ++r) work(r);
+  }
+}
+
 void finish_faces(Mesh& m) {
   const std::size_t F = m.corners.size() / 3;
   m.face_offsets.resize(F + 1);
@@ -581,8 +593,7 @@ Mesh marching_cubes(const Node& field, const Grid& grid, double iso, double grad
     std::int8_t* plane = ring[k % 3].plane.data();
     for (std::size_t b = 0; b < n; ++b)
       plane[b] = nkb == 2 ? combine(block[kbs[0] * n + b], block[kbs[1] * n + b]) : block[kbs[0] * n + b];
-#pragma omp taskloop grainsize(16) nogroup default(shared)
-    for (int j = 0; j < ny; ++j) sample_row(k, j);
+    spawn_rows(ny, [&sample_row, k](int j) { sample_row(k, j); });
   };
 
   Mesh out;
