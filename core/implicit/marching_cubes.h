@@ -56,7 +56,8 @@ std::array<int, 2> edge_corners(int e);
 
 struct ExtractStats {
   std::uint64_t samples = 0;            //!< grid samples
-  std::uint64_t samples_evaluated = 0;  //!< of them, evaluated (the rest lie in skipped blocks)
+  std::uint64_t samples_evaluated = 0;  //!< of them, evaluated (the rest lie in skipped blocks, or a
+                                        //!< sample before them on the row proved them far from the surface)
   std::uint64_t blocks = 0, blocks_skipped = 0;
 };
 
