@@ -6,7 +6,10 @@
 #include <cmath>
 #include <Eigen/Cholesky>
 #include <numbers>
-#include <queue>
+#include <cstring>
+#include <numeric>
+#include <span>
+#include <utility>
 
 #include "core/mesh/errors.h"
 #include "core/mesh/halfedge_mesh.h"
@@ -39,35 +42,58 @@ struct Quadric {
   }
   // Minimiser of the quadric when the 3×3 part is well conditioned.
   std::optional<Vec3d> minimiser() const {
-    Eigen::Matrix3d A;
-    A << q[0], q[1], q[2], q[1], q[4], q[5], q[2], q[5], q[7];
-    const double det = A.determinant();
-    const double scale = A.diagonal().cwiseAbs().maxCoeff();
+    // The symmetric 3×3 part [a b c; b d e; c e f] by its adjugate.
+    const double a = q[0], b = q[1], c = q[2], d = q[4], e = q[5], f = q[7];
+    const double A = d * f - e * e, B = c * e - b * f, C = b * e - c * d;
+    const double det = a * A + b * B + c * C;
+    const double scale = std::max({std::abs(a), std::abs(d), std::abs(f)});
     if (!(std::abs(det) > 1e-10 * scale * scale * scale) || scale == 0) return std::nullopt;
-    const Vec3d x = A.inverse() * Vec3d(-q[3], -q[6], -q[8]);
+    const double D = a * f - c * c, E = b * c - a * e, F = a * d - b * b;
+    const double u = -q[3] / det, v = -q[6] / det, w = -q[8] / det;
+    const Vec3d x(A * u + B * v + C * w, B * u + D * v + E * w, C * u + E * v + F * w);
     if (!x.allFinite()) return std::nullopt;
     return x;
   }
 };
 
-// A collapse as it was planned: still current while both ends keep their versions (a
-// collapse changes the position, quadric and boundary flag of the vertex it keeps, and bumps
-// the versions of both ends), so it need not be planned again when it comes off the heap.
+// A planned collapse: its place in the order (the quadric error, or the view heuristic) and
+// its edge, lower vertex first. Where it goes and what it costs are worked out again when it
+// is made, which is for a fraction of the candidates only.
 struct Candidate {
-  double priority;  // the heap's order: the quadric error, or the view heuristic
-  double cost;      // quadric error at pos
-  Vec3d pos;
-  Index keep, gone;
-  std::uint32_t vkeep, vgone;
-};
-// The heap holds only the order and where the candidate lies in a pool: a pop sifts through
-// some twenty levels, and small entries keep that in cache.
-struct HeapEntry {
-  double priority;
-  std::uint32_t slot;
-  bool operator<(const HeapEntry& o) const { return priority > o.priority; }  // min-heap
+  float key;
+  Index u, v;
 };
 
+// Sorts by key(x), a 32-bit unsigned: a radix sort, three passes of 11 bits.
+template <class T, class Key>
+void radix_sort(std::vector<T>& c, std::vector<T>& scratch, Key key) {
+  scratch.resize(c.size());
+  for (int shift = 0; shift < 32; shift += 11) {
+    std::array<std::size_t, 2048> count{};
+    for (const T& x : c) ++count[(key(x) >> shift) & 2047];
+    std::size_t sum = 0;
+    for (std::size_t& n : count) sum += std::exchange(n, sum);
+    for (const T& x : c) scratch[count[(key(x) >> shift) & 2047]++] = x;
+    c.swap(scratch);
+  }
+}
+
+// Candidates by key: the float's bits made monotone.
+void sort_by_key(std::vector<Candidate>& c, std::vector<Candidate>& scratch) {
+  radix_sort(c, scratch, [](const Candidate& x) {
+    std::uint32_t b;
+    std::memcpy(&b, &x.key, sizeof b);
+    return (b & 0x80000000u) ? ~b : (b | 0x80000000u);
+  });
+}
+
+// Collapses are made in passes over the candidates in cost order. A collapse locks the
+// vertices around it for the rest of its pass, so every collapse of a pass sees its
+// neighbourhood as it was planned (the costs of its candidates are exact) and nothing
+// needs to be planned again until the pass ends; then the faces are compacted, the
+// vertex-to-face lists rebuilt, and the edges of the vertices kept are planned again and
+// merged into the order. A pass goes no further in the order than the collapses still needed,
+// so it stays close to the cheapest-first order of one collapse at a time.
 class Decimator {
  public:
   Decimator(const Mesh& input, const DecimateOptions& o) : opt_(o) {
@@ -78,11 +104,7 @@ class Decimator {
     P_.resize(V);
     for (Index v = 0; v < V; ++v) P_[v] = hm.position(v).cast<double>();
     tri_.resize(F);
-    alive_.assign(F, 1);
     alive_faces_ = F;
-    boundary_.assign(V, 0);
-    locked_.assign(V, 0);
-    for (Index v = 0; v < V; ++v) boundary_[v] = hm.is_boundary_vertex(v);
     has_tex_ = !tri.texcoords.empty();
     has_col_ = !tri.colors.empty();
     if (has_tex_) tex_.resize(3 * F);
@@ -100,7 +122,10 @@ class Decimator {
         if (has_col_) col_[3 * f + k] = tri.colors.per_corner() ? tri.colors.indices[ic] : iv;
       }
     }
-    // Plane quadrics, and constraint planes along the boundary.
+    reorder();
+    build_face_lists();
+    // Plane quadrics, and constraint planes along the boundary (through the edge,
+    // perpendicular to its face).
     Q_.assign(V, Quadric{});
     std::vector<Vec3d> fn(F, Vec3d::Zero());
     for (Index f = 0; f < F; ++f) {
@@ -113,16 +138,21 @@ class Decimator {
       const Quadric q = Quadric::plane(n, -n.dot(a), 1.0);
       for (Index v : tri_[f]) Q_[v] += q;
     }
-    for (Index b = static_cast<Index>(hm.num_corners()); b < hm.num_halfedges(); ++b) {
-      const Index t = hm.twin(b);
-      const Index f = hm.face(t);
-      const Vec3d p = P_[hm.from(t)], e = P_[hm.to(t)] - p;
-      Vec3d m = e.cross(fn[f]);
-      if (!(m.norm() > 0)) continue;
-      m.normalize();
-      const Quadric q = Quadric::plane(m, -m.dot(p), opt_.boundary_weight);
-      Q_[hm.from(t)] += q;
-      Q_[hm.to(t)] += q;
+    boundary_.assign(V, 0);
+    for (Index v = 0; v < V; ++v) {
+      neighbours(v);
+      for (const Neighbour& n : nb_) {
+        if (n.shared != 1) continue;
+        boundary_[v] = 1;
+        if (n.v < v) continue;
+        const Vec3d p = P_[v];
+        Vec3d m = (P_[n.v] - p).cross(fn[n.face]);
+        if (!(m.norm() > 0)) continue;
+        m.normalize();
+        const Quadric q = Quadric::plane(m, -m.dot(p), opt_.boundary_weight);
+        Q_[v] += q;
+        Q_[n.v] += q;
+      }
     }
     // Seams: vertices whose corners carry different attribute values stay where they are.
     seam_.assign(V, 0);
@@ -140,13 +170,12 @@ class Decimator {
           else if (ref_col_[v] != col_[3 * f + k]) seam_[v] = 1;
         }
       }
+    locked_.assign(V, 0);
     for (Index v = 0; v < V; ++v) locked_[v] = seam_[v] || (opt_.preserve_boundary && boundary_[v]);
-    vf_.resize(V);
-    for (Index f = 0; f < F; ++f)
-      for (Index v : tri_[f]) vf_[v].push_back(f);
-    version_.assign(V, 0);
-    mark_.assign(V, 0);
-    seen_.assign(V, 0);
+    lock_.assign(V, 0);
+    changed_.assign(V, 0);
+    remap_.resize(V);
+    std::iota(remap_.begin(), remap_.end(), Index{0});
     if (opt_.cost == CollapseCost::View) {
       // Normalisers of the view heuristic, from the input.
       for (Index v = 0; v < V; ++v) {
@@ -156,17 +185,14 @@ class Decimator {
       if (!(max_eye_ > 0)) max_eye_ = 1;
       if (!(max_len_ > 0)) max_len_ = 1;
     }
-    std::vector<HeapEntry> initial;
-    initial.reserve(hm.num_edges());
-    pool_.reserve(hm.num_edges());
-    for (Index h = 0; h < hm.num_halfedges(); ++h)
-      if (hm.from(h) < hm.to(h)) {
-        if (auto c = candidate(hm.from(h), hm.to(h))) {
-          initial.push_back({c->priority, std::uint32_t(pool_.size())});
-          pool_.push_back(*c);
-        }
-      }
-    heap_ = std::priority_queue<HeapEntry>(std::less<HeapEntry>(), std::move(initial));
+    order_.reserve(hm.num_edges());
+    for (Index v = 0; v < V; ++v) {
+      neighbours(v);
+      for (const Neighbour& n : nb_)
+        if (n.v > v && n.shared <= 2)
+          if (auto c = candidate(v, n.v)) order_.push_back(*c);
+    }
+    sort_by_key(order_, spare_);
   }
 
   DecimateResult run(Progress& progress) {
@@ -179,27 +205,46 @@ class Decimator {
     const std::size_t planned = faces_in > target ? (faces_in - target) / 2 + 1 : 1;
     std::size_t collapses = 0, next_report = 0;
     double err_sum = 0, err_max = 0;
-    while (alive_faces_ > target && !heap_.empty()) {
-      const std::uint32_t slot = heap_.top().slot;
-      heap_.pop();
-      const Candidate c = pool_[slot];
-      free_.push_back(slot);
-      if (c.vkeep != version_[c.keep] || c.vgone != version_[c.gone]) continue;  // stale
-      if (opt_.cost == CollapseCost::Quadric && c.priority > max_cost) break;
-      const Index keep = c.keep, gone = c.gone;
-      const Vec3d pos = c.pos;
-      const double cost = c.cost;
-      if (cost > max_cost) continue;  // (view order: a later, cheaper one may still fit)
-      if (!valid(gone, keep, pos)) continue;
-      collapse(gone, keep, pos);
-      ++collapses;
-      const double e = std::sqrt(std::max(0.0, cost));
-      err_sum += e;
-      err_max = std::max(err_max, e);
-      if (collapses >= next_report) {
-        progress.update("collapse", std::min(1.0, double(collapses) / double(planned)));
-        next_report = collapses + std::max<std::size_t>(1, planned / 100);
+    // One pass: the candidates in order up to `limit`; returns the collapses made.
+    auto pass = [&](float limit) {
+      std::size_t made = 0;
+      for (Candidate& c : order_) {
+        if (c.key > limit) break;
+        if (opt_.cost == CollapseCost::Quadric && double(c.key) > max_cost * (1 + 1e-6)) break;  // the rest cost more
+        if (c.u == kInvalidIndex || lock_[c.u] || lock_[c.v]) continue;  // next to a collapse of this pass: the next pass
+        Index keep, gone;
+        Vec3d pos;
+        double cost;
+        const bool ok = target_of(c.u, c.v, keep, gone, pos, cost) && cost <= max_cost && valid(gone, keep, pos);
+        c.u = kInvalidIndex;  // made or refused: dropped until one of its ends changes
+        if (!ok) continue;
+        collapse(gone, keep, pos);
+        ++collapses;
+        ++made;
+        const double e = std::sqrt(std::max(0.0, cost));
+        err_sum += e;
+        err_max = std::max(err_max, e);
+        if (collapses >= next_report) {
+          progress.update("collapse", std::min(1.0, double(collapses) / double(planned)));
+          next_report = collapses + std::max<std::size_t>(1, planned / 100);
+        }
+        if (alive_faces_ <= target) break;
       }
+      return made;
+    };
+    while (alive_faces_ > target && !order_.empty()) {
+      std::fill(lock_.begin(), lock_.end(), 0);
+      std::fill(changed_.begin(), changed_.end(), 0);
+      // Nothing dearer than the candidate at the rank where the target would be reached if no
+      // collapse got in another's way: a pass then makes no collapse that costs far more than
+      // what one collapse at a time would still have found. Where all of those are refused,
+      // the rest are tried.
+      const std::size_t needed = (alive_faces_ - target + 1) / 2;
+      std::size_t made = pass(order_[std::min(order_.size() - 1, needed)].key);
+      if (made == 0 && needed + 1 < order_.size()) made = pass(order_.back().key);
+      const bool more = made > 0 && alive_faces_ > target;
+      end_pass(more);
+      if (!more) break;
     }
     progress.update("collapse", 1.0);
     DecimateResult r;
@@ -216,6 +261,134 @@ class Decimator {
   }
 
  private:
+  std::span<const Index> faces(Index v) const { return {vface_.data() + vface_start_[v], vface_start_[v + 1] - vface_start_[v]}; }
+
+  // Vertex-to-face lists of the compacted faces.
+  void build_face_lists() {
+    const std::size_t V = P_.size();
+    vface_start_.assign(V + 1, 0);
+    for (const auto& t : tri_)
+      for (Index v : t) ++vface_start_[v + 1];
+    for (std::size_t v = 0; v < V; ++v) vface_start_[v + 1] += vface_start_[v];
+    vface_.resize(vface_start_[V]);
+    cursor_.assign(vface_start_.begin(), vface_start_.end() - 1);
+    for (Index f = 0; f < tri_.size(); ++f)
+      for (Index v : tri_[f]) vface_[cursor_[v]++] = f;
+  }
+
+  // nb_: the neighbours of v, each with the number of faces it shares with v and one of them.
+  void neighbours(Index v) {
+    nb_.clear();
+    for (Index f : faces(v))
+      for (Index w : tri_[f]) {
+        if (w == v) continue;
+        auto it = std::find_if(nb_.begin(), nb_.end(), [w](const Neighbour& n) { return n.v == w; });
+        if (it == nb_.end()) nb_.push_back({w, 1, f});
+        else ++it->shared;
+      }
+  }
+
+  // Vertices numbered along a Morton curve through their box, faces by their first vertex:
+  // a collapse then finds its neighbourhood in a few cache lines, wherever it is.
+  void reorder() {
+    const std::size_t V = P_.size(), F = tri_.size();
+    BoundingBox box;
+    for (const Vec3d& p : P_) box.add(p);
+    const Vec3d lo = box.min, size = box.max - box.min;
+    const double scale = 1023.0 / std::max({size.x(), size.y(), size.z(), 1e-300});
+    auto spread = [](std::uint32_t x) {  // 10 bits to every third of 30
+      x = (x | (x << 16)) & 0x030000FFu;
+      x = (x | (x << 8)) & 0x0300F00Fu;
+      x = (x | (x << 4)) & 0x030C30C3u;
+      return (x | (x << 2)) & 0x09249249u;
+    };
+    std::vector<std::pair<std::uint32_t, Index>> keyed(V), scratch;  // (code, vertex)
+    for (Index v = 0; v < V; ++v) {
+      const Vec3d q = ((P_[v] - lo) * scale).cwiseMax(0.0).cwiseMin(1023.0);
+      const std::uint32_t code = spread(std::uint32_t(q.x())) | (spread(std::uint32_t(q.y())) << 1) | (spread(std::uint32_t(q.z())) << 2);
+      keyed[v] = {code, v};
+    }
+    radix_sort(keyed, scratch, [](const auto& x) { return x.first; });
+    std::vector<Index> to(V);
+    std::vector<Vec3d> P(V);
+    for (Index i = 0; i < V; ++i) {
+      to[keyed[i].second] = i;
+      P[i] = P_[keyed[i].second];
+    }
+    P_.swap(P);
+    // Faces by their lowest vertex (a counting sort), corners' attributes with them.
+    std::vector<Index> start(V + 1, 0);
+    for (auto& t : tri_) {
+      for (Index& v : t) v = to[v];
+      ++start[std::min({t[0], t[1], t[2]}) + 1];
+    }
+    for (std::size_t v = 0; v < V; ++v) start[v + 1] += start[v];
+    std::vector<std::array<Index, 3>> tri(F);
+    std::vector<Index> tex(tex_.size()), col(col_.size());
+    for (Index f = 0; f < F; ++f) {
+      const Index g = start[std::min({tri_[f][0], tri_[f][1], tri_[f][2]})]++;
+      tri[g] = tri_[f];
+      for (int k = 0; k < 3; ++k) {
+        if (has_tex_) tex[3 * g + k] = tex_[3 * f + k];
+        if (has_col_) col[3 * g + k] = col_[3 * f + k];
+      }
+    }
+    tri_.swap(tri);
+    tex_.swap(tex);
+    col_.swap(col);
+  }
+
+  // A face of this pass with its vertices where the pass's collapses have put them.
+  std::array<Index, 3> mapped(Index f) const {
+    const auto& t = tri_[f];
+    return {remap_[t[0]], remap_[t[1]], remap_[t[2]]};
+  }
+
+  // The pass ends: faces move to their kept vertices and the collapsed ones (now with a
+  // repeated vertex) go; the candidates of edges that did not change keep their place in
+  // the order, and the edges of the vertices kept are planned again (when `replan`).
+  void end_pass(bool replan) {
+    std::size_t n = 0;
+    for (Index f = 0; f < tri_.size(); ++f) {
+      const auto t = mapped(f);
+      if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;
+      tri_[n] = t;
+      for (int k = 0; k < 3; ++k) {
+        if (has_tex_) tex_[3 * n + k] = tex_[3 * f + k];
+        if (has_col_) col_[3 * n + k] = col_[3 * f + k];
+      }
+      ++n;
+    }
+    tri_.resize(n);
+    if (has_tex_) tex_.resize(3 * n);
+    if (has_col_) col_.resize(3 * n);
+    for (Index g : gone_) remap_[g] = g;
+    gone_.clear();
+    if (!replan) return;
+    build_face_lists();
+    fresh_.clear();
+    std::sort(kept_.begin(), kept_.end());  // in memory order
+    for (Index k : kept_) {
+      neighbours(k);
+      for (const Neighbour& n : nb_) {
+        if (n.shared > 2 || (changed_[n.v] && n.v < k)) continue;  // (both kept: planned from n.v)
+        if (auto c = candidate(std::min(k, n.v), std::max(k, n.v))) fresh_.push_back(*c);
+      }
+    }
+    kept_.clear();
+    sort_by_key(fresh_, spare_);
+    spare_.clear();
+    spare_.reserve(order_.size() + fresh_.size());
+    auto j = fresh_.begin();
+    for (const Candidate& c : order_) {
+      if (c.u == kInvalidIndex || changed_[c.u] || changed_[c.v]) continue;
+      for (; j != fresh_.end() && j->key < c.key; ++j) spare_.push_back(*j);
+      spare_.push_back(c);
+    }
+    spare_.insert(spare_.end(), j, fresh_.end());
+    order_.swap(spare_);
+  }
+
   // Where the edge (u, v) collapses to and at what cost; which end stays.
   bool target_of(Index u, Index v, Index& keep, Index& gone, Vec3d& pos, double& cost) const {
     if (locked_[u] && locked_[v]) return false;
@@ -273,35 +446,31 @@ class Decimator {
   bool valid(Index gone, Index keep, const Vec3d& pos) {
     // Faces on the edge, and the vertices opposite it.
     opposite_.clear();
-    for (Index f : vf_[gone])
+    for (Index f : faces(gone))
       if (has(tri_[f], keep))
         for (Index w : tri_[f])
           if (w != gone && w != keep) opposite_.push_back(w);
     if (opposite_.empty() || opposite_.size() > 2) return false;
     if (opposite_.size() == 2 && boundary_[gone] && boundary_[keep]) return false;  // would pinch
     // Link condition: the common neighbours are exactly the opposite vertices.
-    if (++stamp_ == 0) {
-      std::fill(mark_.begin(), mark_.end(), 0);
-      std::fill(seen_.begin(), seen_.end(), 0);
-      stamp_ = 1;
-    }
-    for (Index f : vf_[keep])
-      for (Index w : tri_[f]) mark_[w] = stamp_;
-    std::size_t common = 0;
-    for (Index f : vf_[gone])
+    ring_.clear();
+    for (Index f : faces(keep))
+      for (Index w : tri_[f])
+        if (w != keep && w != gone) ring_.push_back(w);
+    common_.clear();
+    for (Index f : faces(gone))
       for (Index w : tri_[f]) {
-        if (w == gone || w == keep || mark_[w] != stamp_ || seen_[w] == stamp_) continue;
-        seen_[w] = stamp_;
+        if (w == gone || w == keep || std::find(ring_.begin(), ring_.end(), w) == ring_.end()) continue;
         if (std::find(opposite_.begin(), opposite_.end(), w) == opposite_.end()) return false;
-        ++common;
+        if (std::find(common_.begin(), common_.end(), w) == common_.end()) common_.push_back(w);
       }
-    if (common != opposite_.size()) return false;
+    if (common_.size() != opposite_.size()) return false;
     // With the vertices, the link condition asks the same of edges: a face (gone, o₁, o₂) and
     // a face (keep, o₁, o₂) would become one face twice (a tetrahedron collapsing).
     if (opposite_.size() == 2) {
       const Index a = opposite_[0], b = opposite_[1];
       auto spans = [&](Index v) {
-        for (Index f : vf_[v])
+        for (Index f : faces(v))
           if (has(tri_[f], a) && has(tri_[f], b)) return true;
         return false;
       };
@@ -310,7 +479,7 @@ class Decimator {
     // Faces that move must not flip or degenerate.
     moved_.clear();
     for (Index moved : {gone, keep})
-      for (Index f : vf_[moved]) {
+      for (Index f : faces(moved)) {
         const auto& t = tri_[f];
         if (has(t, gone) && has(t, keep)) continue;
         std::array<Vec3d, 3> before, after;
@@ -346,9 +515,18 @@ class Decimator {
         const bool share = f.a == g.a || f.a == g.b || f.b == g.a || f.b == g.b;
         if (share && folds(f.after, g.after, f.before, g.before)) return false;
       }
-      for (Index g : vf_[f.a]) {
-        if (g == f.face || !has(tri_[g], f.b)) continue;
-        const auto& u = tri_[g];
+      // The faces on the edge (a, b): in both vertices' lists, which are in face order.
+      const auto fa = faces(f.a), fb = faces(f.b);
+      for (auto i = fa.begin(), j = fb.begin(); i != fa.end() && j != fb.end();) {
+        if (*i != *j) {
+          ++(*i < *j ? i : j);
+          continue;
+        }
+        const Index g = *i;
+        ++i, ++j;
+        if (g == f.face) continue;
+        const auto u = mapped(g);  // (it may lie next to an earlier collapse of the pass)
+        if (u[0] == u[1] || u[1] == u[2] || u[0] == u[2]) continue;
         const Vec3d n = (P_[u[1]] - P_[u[0]]).cross(P_[u[2]] - P_[u[0]]).normalized();
         if (folds(f.after, n, f.before, n)) return false;
       }
@@ -359,7 +537,7 @@ class Decimator {
   void collapse(Index gone, Index keep, const Vec3d& pos) {
     // Attribute of `gone`'s corners once they belong to `keep`.
     Index seam_tex = kInvalidIndex, seam_col = kInvalidIndex;
-    for (Index f : vf_[gone])
+    for (Index f : faces(gone))
       if (has(tri_[f], keep))
         for (int k = 0; k < 3; ++k)
           if (tri_[f][k] == keep) {
@@ -385,54 +563,39 @@ class Decimator {
       if (has_tex_) new_tex = ref_tex_[keep];
       if (has_col_) new_col = ref_col_[keep];
     }
-    for (Index f : vf_[gone]) {
-      auto& t = tri_[f];
-      if (has(t, keep)) {  // on the edge: removed
-        alive_[f] = 0;
-        --alive_faces_;
-        for (Index w : t)
-          if (w != gone) {
-            auto& l = vf_[w];
-            l.erase(std::find(l.begin(), l.end(), f));
-          }
-        continue;
-      }
-      for (int k = 0; k < 3; ++k)
-        if (t[k] == gone) {
-          t[k] = keep;
-          if (has_tex_) tex_[3 * f + k] = new_tex;
-          if (has_col_) col_[3 * f + k] = new_col;
+    // The faces on the edge go, the others of `gone` move to `keep` when the pass ends; their
+    // corners take the attributes now. With interpolation, every corner of keep does.
+    for (Index moved : {gone, keep})
+      for (Index f : faces(moved)) {
+        const auto& t = tri_[f];
+        if (has(t, gone) && has(t, keep)) {
+          if (moved == gone) --alive_faces_;
+          continue;
         }
-      vf_[keep].push_back(f);
-    }
-    vf_[gone].clear();
-    vf_[gone].shrink_to_fit();
-    if (interpolate)  // every corner of keep takes the interpolated value
-      for (Index f : vf_[keep])
+        if (moved == keep && !interpolate) continue;
         for (int k = 0; k < 3; ++k)
-          if (tri_[f][k] == keep) {
+          if (t[k] == moved) {
             if (has_tex_) tex_[3 * f + k] = new_tex;
             if (has_col_) col_[3 * f + k] = new_col;
           }
+      }
     P_[keep] = pos;
     Q_[keep] += Q_[gone];
     boundary_[keep] = boundary_[keep] || boundary_[gone];
-    ++version_[gone];
-    ++version_[keep];
-    // New candidates around the kept vertex.
-    nkeep_.clear();
-    for (Index f : vf_[keep])
-      for (Index w : tri_[f])
-        if (w != keep) nkeep_.push_back(w);
-    std::sort(nkeep_.begin(), nkeep_.end());
-    nkeep_.erase(std::unique(nkeep_.begin(), nkeep_.end()), nkeep_.end());
-    for (Index w : nkeep_) push(std::min(keep, w), std::max(keep, w));
+    remap_[gone] = keep;
+    gone_.push_back(gone);
+    kept_.push_back(keep);
+    changed_[gone] = changed_[keep] = 1;
+    // Everything next to the collapse waits for the next pass.
+    for (Index v : {gone, keep})
+      for (Index f : faces(v))
+        for (Index w : tri_[f]) lock_[w] = 1;
   }
 
   double mean_edge(Index v) const {
     double sum = 0;
     std::size_t n = 0;
-    for (Index f : vf_[v])
+    for (Index f : faces(v))
       for (Index w : tri_[f])
         if (w != v) {
           sum += (P_[w] - P_[v]).norm();
@@ -451,30 +614,14 @@ class Decimator {
     if (!target_of(u, v, keep, gone, pos, cost)) return std::nullopt;
     double priority = std::max(0.0, cost);
     if (opt_.cost == CollapseCost::View) priority = view_priority(gone);
-    return Candidate{priority, cost, pos, keep, gone, version_[keep], version_[gone]};
+    return Candidate{float(priority), u, v};
   }
-  void push(Index u, Index v) {
-    const auto c = candidate(u, v);
-    if (!c) return;
-    std::uint32_t slot;
-    if (free_.empty()) {
-      slot = std::uint32_t(pool_.size());
-      pool_.push_back(*c);
-    } else {
-      slot = free_.back();
-      free_.pop_back();
-      pool_[slot] = *c;
-    }
-    heap_.push({c->priority, slot});
-  }
-
   // The N output vertices with the largest quadric error, with their quadrics' ellipsoids.
   std::vector<ErrorEllipsoid> ellipsoids(std::size_t n) const {
     std::vector<std::pair<double, Index>> order;
     std::vector<char> used(P_.size(), 0);
-    for (Index f = 0; f < tri_.size(); ++f)
-      if (alive_[f])
-        for (Index v : tri_[f]) used[v] = 1;
+    for (const auto& t : tri_)
+      for (Index v : t) used[v] = 1;
     for (Index v = 0; v < P_.size(); ++v)
       if (used[v]) order.emplace_back(std::max(0.0, Q_[v].eval(P_[v])), v);
     n = std::min(n, order.size());
@@ -512,7 +659,6 @@ class Decimator {
     std::vector<Index> remap(P_.size(), kInvalidIndex);
     std::vector<Index> tex_remap(tex_values_.size(), kInvalidIndex), col_remap(col_values_.size(), kInvalidIndex);
     for (Index f = 0; f < tri_.size(); ++f) {
-      if (!alive_[f]) continue;
       Index c[3];
       for (int k = 0; k < 3; ++k) {
         const Index v = tri_[f][k];
@@ -545,28 +691,31 @@ class Decimator {
 
   DecimateOptions opt_;
   std::vector<Vec3d> P_;
-  std::vector<std::array<Index, 3>> tri_;
-  std::vector<char> alive_, boundary_, locked_, seam_;
+  std::vector<std::array<Index, 3>> tri_;  // the faces, compacted when a pass ends
+  std::vector<char> boundary_, locked_, seam_;
   std::size_t alive_faces_ = 0;
-  std::vector<std::vector<Index>> vf_;
+  std::vector<Index> vface_start_, vface_, cursor_;  // vertex-to-face lists of the pass
   std::vector<Quadric> Q_;
-  std::vector<std::uint32_t> version_;
   bool has_tex_ = false, has_col_ = false;
   std::vector<Index> tex_, col_, ref_tex_, ref_col_;
   std::vector<Vec2f> tex_values_;
   std::vector<Vec4f> col_values_;
-  std::priority_queue<HeapEntry> heap_;
-  std::vector<Candidate> pool_;     // the heap's candidates
-  std::vector<std::uint32_t> free_;  // pool slots popped off the heap, for reuse
-  std::vector<Index> opposite_, nkeep_;
+  std::vector<Candidate> order_, spare_, fresh_;  // the candidates by key; scratch
+  std::vector<std::uint8_t> lock_, changed_;  // vertices next to / of a collapse of this pass (small: in cache)
+  std::vector<Index> remap_, gone_, kept_;     // this pass's collapses
+  struct Neighbour {
+    Index v;
+    int shared;  // faces
+    Index face;  // one of them
+  };
+  std::vector<Neighbour> nb_;
+  std::vector<Index> opposite_, ring_, common_;
   struct Moved {  // a face the collapse moves: its other vertices, unit normals after and before
     Index face, a, b;
     Vec3d after, before;
   };
   std::vector<Moved> moved_;
   double max_eye_ = 0, max_len_ = 0;
-  std::vector<std::uint32_t> mark_, seen_;  // per-vertex stamps for the link condition
-  std::uint32_t stamp_ = 0;
 };
 
 }  // namespace
