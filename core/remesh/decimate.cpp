@@ -92,8 +92,8 @@ void sort_by_key(std::vector<Candidate>& c, std::vector<Candidate>& scratch) {
 // neighbourhood as it was planned (the costs of its candidates are exact) and nothing
 // needs to be planned again until the pass ends; then the faces are compacted, the
 // vertex-to-face lists rebuilt, and the edges of the vertices kept are planned again and
-// merged into the order. A pass goes no further in the order than the collapses still needed,
-// so it stays close to the cheapest-first order of one collapse at a time.
+// merged into the order. A pass goes no further in the order than a quarter of the collapses
+// still needed, so it stays close to the cheapest-first order of one collapse at a time.
 class Decimator {
  public:
   Decimator(const Mesh& input, const DecimateOptions& o) : opt_(o) {
@@ -235,13 +235,14 @@ class Decimator {
     while (alive_faces_ > target && !order_.empty()) {
       std::fill(lock_.begin(), lock_.end(), 0);
       std::fill(changed_.begin(), changed_.end(), 0);
-      // Nothing dearer than the candidate at the rank where the target would be reached if no
-      // collapse got in another's way: a pass then makes no collapse that costs far more than
-      // what one collapse at a time would still have found. Where all of those are refused,
-      // the rest are tried.
-      const std::size_t needed = (alive_faces_ - target + 1) / 2;
-      std::size_t made = pass(order_[std::min(order_.size() - 1, needed)].key);
-      if (made == 0 && needed + 1 < order_.size()) made = pass(order_.back().key);
+      // Nothing dearer than the candidate at a quarter of the rank where the target would be
+      // reached if no collapse got in another's way: a pass then makes no collapse that costs
+      // much more than what one collapse at a time would still have found. (The whole rank
+      // gave a third more Hausdorff error on the million-triangle bench mesh at 10%, half of
+      // it as much again at 1%.) Where all of those are refused, the rest are tried.
+      const std::size_t needed = (alive_faces_ - target + 1) / 2, rank = std::min(order_.size() - 1, needed / 4);
+      std::size_t made = pass(order_[rank].key);
+      if (made == 0 && rank + 1 < order_.size()) made = pass(order_.back().key);
       const bool more = made > 0 && alive_faces_ > target;
       end_pass(more);
       if (!more) break;

@@ -8,6 +8,10 @@
 // along the edge. Boundary edges get constraint quadrics (the plane through the edge,
 // perpendicular to its face) so outlines stay in place.
 //
+// The cheapest collapses go first, in passes: within a pass, in cost order and no two next
+// to each other; between passes, the edges of the vertices kept are costed again. This is
+// the order of one collapse at a time, up to collapses that a pass leaves for the next.
+//
 // Collapses keep the mesh manifold (the link condition), never flip a face (the new normal
 // must stay within about 80° of the old one when prevent_flips), and never create a
 // degenerate or duplicate face. Texture coordinates and colours follow: per-vertex values
