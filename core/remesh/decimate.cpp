@@ -49,7 +49,7 @@ struct Quadric {
     const double scale = std::max({std::abs(a), std::abs(d), std::abs(f)});
     if (!(std::abs(det) > 1e-10 * scale * scale * scale) || scale == 0) return std::nullopt;
     const double D = a * f - c * c, E = b * c - a * e, F = a * d - b * b;
-    const double u = -q[3] / det, v = -q[6] / det, w = -q[8] / det;
+    const double r = -1 / det, u = q[3] * r, v = q[6] * r, w = q[8] * r;
     const Vec3d x(A * u + B * v + C * w, B * u + D * v + E * w, C * u + E * v + F * w);
     if (!x.allFinite()) return std::nullopt;
     return x;
@@ -90,20 +90,22 @@ void sort_by_key(std::vector<Candidate>& c, std::vector<Candidate>& scratch) {
 // Collapses are made in passes over the candidates in cost order. A collapse locks the
 // vertices around it for the rest of its pass, so every collapse of a pass sees its
 // neighbourhood as it was planned (the costs of its candidates are exact) and nothing
-// needs to be planned again until the pass ends; then the faces are compacted, the
-// vertex-to-face lists rebuilt, and the edges of the vertices kept are planned again and
-// merged into the order. A pass goes no further in the order than a quarter of the collapses
+// needs to be planned again until the pass ends; then the edges of the vertices kept are
+// planned again and merged into the order. A pass goes no further in the order than a quarter of the collapses
 // still needed, so it stays close to the cheapest-first order of one collapse at a time.
 class Decimator {
  public:
   Decimator(const Mesh& input, const DecimateOptions& o) : opt_(o) {
-    const Mesh tri = triangulate(input);  // needed only here: not kept for the whole run
+    Mesh triangulated;  // only where the input has polygons, and only here
+    if (!input.is_triangle_mesh()) triangulated = triangulate(input);
+    const Mesh& tri = input.is_triangle_mesh() ? input : triangulated;
     RepairReport repair;
     const HalfedgeMesh hm = HalfedgeMesh::build(tri, &repair);
     const std::size_t V = hm.num_vertices(), F = hm.num_faces();
     P_.resize(V);
     for (Index v = 0; v < V; ++v) P_[v] = hm.position(v).cast<double>();
     tri_.resize(F);
+    alive_.assign(F, 1);
     alive_faces_ = F;
     has_tex_ = !tri.texcoords.empty();
     has_col_ = !tri.colors.empty();
@@ -122,38 +124,39 @@ class Decimator {
         if (has_col_) col_[3 * f + k] = tri.colors.per_corner() ? tri.colors.indices[ic] : iv;
       }
     }
-    reorder();
-    build_face_lists();
     // Plane quadrics, and constraint planes along the boundary (through the edge,
     // perpendicular to its face).
     Q_.assign(V, Quadric{});
-    std::vector<Vec3d> fn(F, Vec3d::Zero());
-    for (Index f = 0; f < F; ++f) {
+    auto unit_normal = [&](Index f, Vec3d& n) {
       const Vec3d& a = P_[tri_[f][0]];
-      Vec3d n = (P_[tri_[f][1]] - a).cross(P_[tri_[f][2]] - a);
+      n = (P_[tri_[f][1]] - a).cross(P_[tri_[f][2]] - a);
       const double len = n.norm();
-      if (!(len > 0)) continue;
+      if (!(len > 0)) return false;
       n /= len;
-      fn[f] = n;
-      const Quadric q = Quadric::plane(n, -n.dot(a), 1.0);
+      return true;
+    };
+    for (Index f = 0; f < F; ++f) {
+      Vec3d n;
+      if (!unit_normal(f, n)) continue;
+      const Quadric q = Quadric::plane(n, -n.dot(P_[tri_[f][0]]), 1.0);
       for (Index v : tri_[f]) Q_[v] += q;
     }
     boundary_.assign(V, 0);
-    for (Index v = 0; v < V; ++v) {
-      neighbours(v);
-      for (const Neighbour& n : nb_) {
-        if (n.shared != 1) continue;
-        boundary_[v] = 1;
-        if (n.v < v) continue;
-        const Vec3d p = P_[v];
-        Vec3d m = (P_[n.v] - p).cross(fn[n.face]);
-        if (!(m.norm() > 0)) continue;
-        m.normalize();
-        const Quadric q = Quadric::plane(m, -m.dot(p), opt_.boundary_weight);
-        Q_[v] += q;
-        Q_[n.v] += q;
-      }
+    for (Index b = static_cast<Index>(hm.num_corners()); b < hm.num_halfedges(); ++b) {
+      const Index t = hm.twin(b), u = hm.from(t), v = hm.to(t);
+      boundary_[u] = boundary_[v] = 1;
+      Vec3d n;
+      if (!unit_normal(hm.face(t), n)) continue;
+      const Vec3d p = P_[u];
+      Vec3d m = (P_[v] - p).cross(n);
+      if (!(m.norm() > 0)) continue;
+      m.normalize();
+      const Quadric q = Quadric::plane(m, -m.dot(p), opt_.boundary_weight);
+      Q_[u] += q;
+      Q_[v] += q;
     }
+    reorder();
+    build_face_lists();
     // Seams: vertices whose corners carry different attribute values stay where they are.
     seam_.assign(V, 0);
     ref_tex_.assign(V, kInvalidIndex);
@@ -172,10 +175,8 @@ class Decimator {
       }
     locked_.assign(V, 0);
     for (Index v = 0; v < V; ++v) locked_[v] = seam_[v] || (opt_.preserve_boundary && boundary_[v]);
-    lock_.assign(V, 0);
+    busy_.assign(V, 0);
     changed_.assign(V, 0);
-    remap_.resize(V);
-    std::iota(remap_.begin(), remap_.end(), Index{0});
     if (opt_.cost == CollapseCost::View) {
       // Normalisers of the view heuristic, from the input.
       for (Index v = 0; v < V; ++v) {
@@ -211,7 +212,7 @@ class Decimator {
       for (Candidate& c : order_) {
         if (c.key > limit) break;
         if (opt_.cost == CollapseCost::Quadric && double(c.key) > max_cost * (1 + 1e-6)) break;  // the rest cost more
-        if (c.u == kInvalidIndex || lock_[c.u] || lock_[c.v]) continue;  // next to a collapse of this pass: the next pass
+        if (c.u == kInvalidIndex || busy_[c.u] || busy_[c.v]) continue;  // next to a collapse of this pass: the next pass
         Index keep, gone;
         Vec3d pos;
         double cost;
@@ -233,7 +234,7 @@ class Decimator {
       return made;
     };
     while (alive_faces_ > target && !order_.empty()) {
-      std::fill(lock_.begin(), lock_.end(), 0);
+      std::fill(busy_.begin(), busy_.end(), 0);
       std::fill(changed_.begin(), changed_.end(), 0);
       // Nothing dearer than the candidate at a quarter of the rank where the target would be
       // reached if no collapse got in another's way: a pass then makes no collapse that costs
@@ -262,34 +263,54 @@ class Decimator {
   }
 
  private:
-  std::span<const Index> faces(Index v) const { return {vface_.data() + vface_start_[v], vface_start_[v + 1] - vface_start_[v]}; }
+  std::span<const Index> faces(Index v) const { return {vface_.data() + vface_start_[v], vface_count_[v]}; }
 
-  // Vertex-to-face lists of the compacted faces.
+  // Vertex-to-face lists, each in face order, after the dead faces are dropped. A collapse
+  // writes its kept vertex's new list at the end of the storage; this makes it compact again.
   void build_face_lists() {
+    std::size_t n = 0;
+    for (Index f = 0; f < tri_.size(); ++f) {
+      if (!alive_[f]) continue;
+      tri_[n] = tri_[f];
+      for (int k = 0; k < 3; ++k) {
+        if (has_tex_) tex_[3 * n + k] = tex_[3 * f + k];
+        if (has_col_) col_[3 * n + k] = col_[3 * f + k];
+      }
+      ++n;
+    }
+    tri_.resize(n);
+    alive_.assign(n, 1);
+    if (has_tex_) tex_.resize(3 * n);
+    if (has_col_) col_.resize(3 * n);
     const std::size_t V = P_.size();
-    vface_start_.assign(V + 1, 0);
+    vface_count_.assign(V, 0);
     for (const auto& t : tri_)
-      for (Index v : t) ++vface_start_[v + 1];
-    for (std::size_t v = 0; v < V; ++v) vface_start_[v + 1] += vface_start_[v];
-    vface_.resize(vface_start_[V]);
-    cursor_.assign(vface_start_.begin(), vface_start_.end() - 1);
+      for (Index v : t) ++vface_count_[v];
+    vface_start_.resize(V);
+    Index sum = 0;
+    for (std::size_t v = 0; v < V; ++v) {
+      vface_start_[v] = sum;
+      sum += std::exchange(vface_count_[v], 0);
+    }
+    vface_.resize(sum);
     for (Index f = 0; f < tri_.size(); ++f)
-      for (Index v : tri_[f]) vface_[cursor_[v]++] = f;
+      for (Index v : tri_[f]) vface_[vface_start_[v] + vface_count_[v]++] = f;
   }
 
-  // nb_: the neighbours of v, each with the number of faces it shares with v and one of them.
+  // nb_: the neighbours of v, each with the number of faces it shares with v.
   void neighbours(Index v) {
     nb_.clear();
     for (Index f : faces(v))
       for (Index w : tri_[f]) {
         if (w == v) continue;
         auto it = std::find_if(nb_.begin(), nb_.end(), [w](const Neighbour& n) { return n.v == w; });
-        if (it == nb_.end()) nb_.push_back({w, 1, f});
+        if (it == nb_.end()) nb_.push_back({w, 1});
         else ++it->shared;
       }
   }
 
-  // Vertices numbered along a Morton curve through their box, faces by their first vertex:
+  // Vertices (positions, quadrics, boundary flags) numbered along a Morton curve through
+  // their box, faces by their first vertex:
   // a collapse then finds its neighbourhood in a few cache lines, wherever it is.
   void reorder() {
     const std::size_t V = P_.size(), F = tri_.size();
@@ -311,12 +332,15 @@ class Decimator {
     }
     radix_sort(keyed, scratch, [](const auto& x) { return x.first; });
     std::vector<Index> to(V);
-    std::vector<Vec3d> P(V);
-    for (Index i = 0; i < V; ++i) {
-      to[keyed[i].second] = i;
-      P[i] = P_[keyed[i].second];
-    }
-    P_.swap(P);
+    for (Index i = 0; i < V; ++i) to[keyed[i].second] = i;
+    auto permute = [&](auto& values) {
+      std::remove_reference_t<decltype(values)> out(V);
+      for (Index i = 0; i < V; ++i) out[i] = values[keyed[i].second];
+      values.swap(out);
+    };
+    permute(P_);
+    permute(Q_);
+    permute(boundary_);
     // Faces by their lowest vertex (a counting sort), corners' attributes with them.
     std::vector<Index> start(V + 1, 0);
     for (auto& t : tri_) {
@@ -339,34 +363,11 @@ class Decimator {
     col_.swap(col);
   }
 
-  // A face of this pass with its vertices where the pass's collapses have put them.
-  std::array<Index, 3> mapped(Index f) const {
-    const auto& t = tri_[f];
-    return {remap_[t[0]], remap_[t[1]], remap_[t[2]]};
-  }
-
-  // The pass ends: faces move to their kept vertices and the collapsed ones (now with a
-  // repeated vertex) go; the candidates of edges that did not change keep their place in
-  // the order, and the edges of the vertices kept are planned again (when `replan`).
+  // The pass ends: the candidates of edges that did not change keep their place in the
+  // order, and the edges of the vertices kept are planned again (when `replan`).
   void end_pass(bool replan) {
-    std::size_t n = 0;
-    for (Index f = 0; f < tri_.size(); ++f) {
-      const auto t = mapped(f);
-      if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;
-      tri_[n] = t;
-      for (int k = 0; k < 3; ++k) {
-        if (has_tex_) tex_[3 * n + k] = tex_[3 * f + k];
-        if (has_col_) col_[3 * n + k] = col_[3 * f + k];
-      }
-      ++n;
-    }
-    tri_.resize(n);
-    if (has_tex_) tex_.resize(3 * n);
-    if (has_col_) col_.resize(3 * n);
-    for (Index g : gone_) remap_[g] = g;
-    gone_.clear();
+    if (!replan || vface_.size() > 6 * alive_faces_ + 1024) build_face_lists();  // (at the end, or half of the storage unused)
     if (!replan) return;
-    build_face_lists();
     fresh_.clear();
     std::sort(kept_.begin(), kept_.end());  // in memory order
     for (Index k : kept_) {
@@ -426,8 +427,7 @@ class Decimator {
       case Placement::Optimal: {
         const auto x = q.minimiser();
         const Vec3d mid = 0.5 * (P_[u] + P_[v]);
-        const double len = (P_[u] - P_[v]).norm();
-        if (x && (*x - mid).norm() <= 2 * len) {
+        if (x && (*x - mid).squaredNorm() <= 4 * (P_[u] - P_[v]).squaredNorm()) {  // within two edge lengths
           pos = *x;
           cost = q.eval(pos);
         } else {  // singular or far away: the cheapest of points along the edge
@@ -483,20 +483,15 @@ class Decimator {
       for (Index f : faces(moved)) {
         const auto& t = tri_[f];
         if (has(t, gone) && has(t, keep)) continue;
-        std::array<Vec3d, 3> before, after;
-        for (int k = 0; k < 3; ++k) {
-          before[k] = P_[t[k]];
-          after[k] = (t[k] == gone || t[k] == keep) ? pos : P_[t[k]];
-        }
-        const Vec3d n0 = (before[1] - before[0]).cross(before[2] - before[0]);
-        const Vec3d n1 = (after[1] - after[0]).cross(after[2] - after[0]);
-        const double l0 = n0.norm(), l1 = n1.norm();
-        if (!(l1 > 1e-12 * std::max(l0, (after[1] - after[0]).squaredNorm()))) return false;
-        if (opt_.prevent_flips && l0 > 0 && n0.dot(n1) < 0.2 * l0 * l1) return false;
         // The face's two other vertices, in order after the moving one.
-        int at = 0;
-        while (t[at] != moved) ++at;
-        moved_.push_back({f, t[(at + 1) % 3], t[(at + 2) % 3], n1 / l1, l0 > 0 ? Vec3d(n0 / l0) : Vec3d::Zero()});
+        const int at = t[0] == moved ? 0 : t[1] == moved ? 1 : 2;
+        const Index ia = t[(at + 1) % 3], ib = t[(at + 2) % 3];
+        const Vec3d a = P_[ia], b = P_[ib], from = P_[moved];
+        const Vec3d n0 = (a - from).cross(b - from), n1 = (a - pos).cross(b - pos);
+        const double l0 = n0.norm(), l1 = n1.norm();
+        if (!(l1 > 1e-12 * std::max(l0, (a - pos).squaredNorm()))) return false;
+        if (opt_.prevent_flips && l0 > 0 && n0.dot(n1) < 0.2 * l0 * l1) return false;
+        moved_.push_back({f, ia, ib, n1 / l1, l0 > 0 ? Vec3d(n0 / l0) : Vec3d::Zero()});
       }
     return !opt_.prevent_flips || folds_ok();
   }
@@ -526,8 +521,7 @@ class Decimator {
         const Index g = *i;
         ++i, ++j;
         if (g == f.face) continue;
-        const auto u = mapped(g);  // (it may lie next to an earlier collapse of the pass)
-        if (u[0] == u[1] || u[1] == u[2] || u[0] == u[2]) continue;
+        const auto& u = tri_[g];
         const Vec3d n = (P_[u[1]] - P_[u[0]]).cross(P_[u[2]] - P_[u[0]]).normalized();
         if (folds(f.after, n, f.before, n)) return false;
       }
@@ -569,10 +563,7 @@ class Decimator {
     for (Index moved : {gone, keep})
       for (Index f : faces(moved)) {
         const auto& t = tri_[f];
-        if (has(t, gone) && has(t, keep)) {
-          if (moved == gone) --alive_faces_;
-          continue;
-        }
+        if (has(t, gone) && has(t, keep)) continue;
         if (moved == keep && !interpolate) continue;
         for (int k = 0; k < 3; ++k)
           if (t[k] == moved) {
@@ -580,17 +571,44 @@ class Decimator {
             if (has_col_) col_[3 * f + k] = new_col;
           }
       }
-    P_[keep] = pos;
-    Q_[keep] += Q_[gone];
-    boundary_[keep] = boundary_[keep] || boundary_[gone];
-    remap_[gone] = keep;
-    gone_.push_back(gone);
-    kept_.push_back(keep);
-    changed_[gone] = changed_[keep] = 1;
     // Everything next to the collapse waits for the next pass.
     for (Index v : {gone, keep})
       for (Index f : faces(v))
-        for (Index w : tri_[f]) lock_[w] = 1;
+        for (Index w : tri_[f]) busy_[w] = 1;
+    // The faces on the edge (in both lists) go; gone's others move to keep, whose new list
+    // (the two merged, in face order) goes to the end of the storage.
+    merged_.clear();
+    const auto fg = faces(gone), fk = faces(keep);
+    for (auto i = fg.begin(), j = fk.begin(); i != fg.end() || j != fk.end();) {
+      if (j == fk.end() || (i != fg.end() && *i < *j)) {
+        for (Index& w : tri_[*i])
+          if (w == gone) w = keep;
+        merged_.push_back(*i++);
+      } else if (i == fg.end() || *j < *i) {
+        merged_.push_back(*j++);
+      } else {  // on the edge
+        const Index f = *i;
+        ++i, ++j;
+        alive_[f] = 0;
+        --alive_faces_;
+        for (Index w : tri_[f])
+          if (w != gone && w != keep) {
+            Index* first = vface_.data() + vface_start_[w];
+            Index* last = first + vface_count_[w]--;
+            Index* at = std::find(first, last, f);
+            std::copy(at + 1, last, at);
+          }
+      }
+    }
+    vface_count_[gone] = 0;
+    vface_start_[keep] = static_cast<Index>(vface_.size());
+    vface_count_[keep] = static_cast<Index>(merged_.size());
+    vface_.insert(vface_.end(), merged_.begin(), merged_.end());
+    P_[keep] = pos;
+    Q_[keep] += Q_[gone];
+    boundary_[keep] = boundary_[keep] || boundary_[gone];
+    kept_.push_back(keep);
+    changed_[gone] = changed_[keep] = 1;
   }
 
   double mean_edge(Index v) const {
@@ -695,19 +713,19 @@ class Decimator {
   std::vector<std::array<Index, 3>> tri_;  // the faces, compacted when a pass ends
   std::vector<char> boundary_, locked_, seam_;
   std::size_t alive_faces_ = 0;
-  std::vector<Index> vface_start_, vface_, cursor_;  // vertex-to-face lists of the pass
+  std::vector<char> alive_;                                 // faces not collapsed
+  std::vector<Index> vface_start_, vface_count_, vface_;  // vertex-to-face lists
   std::vector<Quadric> Q_;
   bool has_tex_ = false, has_col_ = false;
   std::vector<Index> tex_, col_, ref_tex_, ref_col_;
   std::vector<Vec2f> tex_values_;
   std::vector<Vec4f> col_values_;
   std::vector<Candidate> order_, spare_, fresh_;  // the candidates by key; scratch
-  std::vector<std::uint8_t> lock_, changed_;  // vertices next to / of a collapse of this pass (small: in cache)
-  std::vector<Index> remap_, gone_, kept_;     // this pass's collapses
+  std::vector<std::uint8_t> busy_, changed_;  // vertices next to / of a collapse of this pass (small: in cache)
+  std::vector<Index> kept_, merged_;  // this pass's kept vertices; scratch
   struct Neighbour {
     Index v;
     int shared;  // faces
-    Index face;  // one of them
   };
   std::vector<Neighbour> nb_;
   std::vector<Index> opposite_, ring_, common_;
