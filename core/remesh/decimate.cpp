@@ -124,39 +124,37 @@ class Decimator {
         if (has_col_) col_[3 * f + k] = tri.colors.per_corner() ? tri.colors.indices[ic] : iv;
       }
     }
+    const std::vector<Index> to = reorder();
+    build_face_lists();
     // Plane quadrics, and constraint planes along the boundary (through the edge,
     // perpendicular to its face).
     Q_.assign(V, Quadric{});
-    auto unit_normal = [&](Index f, Vec3d& n) {
-      const Vec3d& a = P_[tri_[f][0]];
-      n = (P_[tri_[f][1]] - a).cross(P_[tri_[f][2]] - a);
+    auto unit_normal = [&](Index a, Index b, Index c, Vec3d& n) {
+      n = (P_[b] - P_[a]).cross(P_[c] - P_[a]);
       const double len = n.norm();
       if (!(len > 0)) return false;
       n /= len;
       return true;
     };
-    for (Index f = 0; f < F; ++f) {
+    for (const auto& t : tri_) {
       Vec3d n;
-      if (!unit_normal(f, n)) continue;
-      const Quadric q = Quadric::plane(n, -n.dot(P_[tri_[f][0]]), 1.0);
-      for (Index v : tri_[f]) Q_[v] += q;
+      if (!unit_normal(t[0], t[1], t[2], n)) continue;
+      const Quadric q = Quadric::plane(n, -n.dot(P_[t[0]]), 1.0);
+      for (Index v : t) Q_[v] += q;
     }
     boundary_.assign(V, 0);
     for (Index b = static_cast<Index>(hm.num_corners()); b < hm.num_halfedges(); ++b) {
-      const Index t = hm.twin(b), u = hm.from(t), v = hm.to(t);
+      const Index t = hm.twin(b), u = to[hm.from(t)], v = to[hm.to(t)];
       boundary_[u] = boundary_[v] = 1;
       Vec3d n;
-      if (!unit_normal(hm.face(t), n)) continue;
-      const Vec3d p = P_[u];
-      Vec3d m = (P_[v] - p).cross(n);
+      if (!unit_normal(u, v, to[hm.to(hm.next(t))], n)) continue;
+      Vec3d m = (P_[v] - P_[u]).cross(n);
       if (!(m.norm() > 0)) continue;
       m.normalize();
-      const Quadric q = Quadric::plane(m, -m.dot(p), opt_.boundary_weight);
+      const Quadric q = Quadric::plane(m, -m.dot(P_[u]), opt_.boundary_weight);
       Q_[u] += q;
       Q_[v] += q;
     }
-    reorder();
-    build_face_lists();
     // Seams: vertices whose corners carry different attribute values stay where they are.
     seam_.assign(V, 0);
     ref_tex_.assign(V, kInvalidIndex);
@@ -309,10 +307,10 @@ class Decimator {
       }
   }
 
-  // Vertices (positions, quadrics, boundary flags) numbered along a Morton curve through
-  // their box, faces by their first vertex:
+  // Vertices numbered along a Morton curve through their box, faces by their first vertex:
   // a collapse then finds its neighbourhood in a few cache lines, wherever it is.
-  void reorder() {
+  // Returns the new number of each vertex.
+  std::vector<Index> reorder() {
     const std::size_t V = P_.size(), F = tri_.size();
     BoundingBox box;
     for (const Vec3d& p : P_) box.add(p);
@@ -333,14 +331,9 @@ class Decimator {
     radix_sort(keyed, scratch, [](const auto& x) { return x.first; });
     std::vector<Index> to(V);
     for (Index i = 0; i < V; ++i) to[keyed[i].second] = i;
-    auto permute = [&](auto& values) {
-      std::remove_reference_t<decltype(values)> out(V);
-      for (Index i = 0; i < V; ++i) out[i] = values[keyed[i].second];
-      values.swap(out);
-    };
-    permute(P_);
-    permute(Q_);
-    permute(boundary_);
+    std::vector<Vec3d> P(V);
+    for (Index i = 0; i < V; ++i) P[i] = P_[keyed[i].second];
+    P_.swap(P);
     // Faces by their lowest vertex (a counting sort), corners' attributes with them.
     std::vector<Index> start(V + 1, 0);
     for (auto& t : tri_) {
@@ -361,6 +354,7 @@ class Decimator {
     tri_.swap(tri);
     tex_.swap(tex);
     col_.swap(col);
+    return to;
   }
 
   // The pass ends: the candidates of edges that did not change keep their place in the
