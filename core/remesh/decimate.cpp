@@ -4,10 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <Eigen/Cholesky>
 #include <numbers>
-#include <cstring>
-#include <numeric>
 #include <span>
 #include <utility>
 
@@ -91,8 +90,9 @@ void sort_by_key(std::vector<Candidate>& c, std::vector<Candidate>& scratch) {
 // vertices around it for the rest of its pass, so every collapse of a pass sees its
 // neighbourhood as it was planned (the costs of its candidates are exact) and nothing
 // needs to be planned again until the pass ends; then the edges of the vertices kept are
-// planned again and merged into the order. A pass goes no further in the order than a quarter of the collapses
-// still needed, so it stays close to the cheapest-first order of one collapse at a time.
+// planned again and merged into the order. A pass goes no further in the order than a quarter
+// of the collapses still needed, so it stays close to the cheapest-first order of one
+// collapse at a time.
 class Decimator {
  public:
   Decimator(const Mesh& input, const DecimateOptions& o) : opt_(o) {
@@ -552,8 +552,8 @@ class Decimator {
       if (has_tex_) new_tex = ref_tex_[keep];
       if (has_col_) new_col = ref_col_[keep];
     }
-    // The faces on the edge go, the others of `gone` move to `keep` when the pass ends; their
-    // corners take the attributes now. With interpolation, every corner of keep does.
+    // Gone's corners take keep's attributes (off the edge's faces, which go); with
+    // interpolation, every corner of keep takes the new values.
     for (Index moved : {gone, keep})
       for (Index f : faces(moved)) {
         const auto& t = tri_[f];
@@ -629,6 +629,7 @@ class Decimator {
     if (opt_.cost == CollapseCost::View) priority = view_priority(gone);
     return Candidate{float(priority), u, v};
   }
+
   // The N output vertices with the largest quadric error, with their quadrics' ellipsoids.
   std::vector<ErrorEllipsoid> ellipsoids(std::size_t n) const {
     std::vector<std::pair<double, Index>> order;
@@ -704,7 +705,7 @@ class Decimator {
 
   DecimateOptions opt_;
   std::vector<Vec3d> P_;
-  std::vector<std::array<Index, 3>> tri_;  // the faces, compacted when a pass ends
+  std::vector<std::array<Index, 3>> tri_;  // the faces; the dead go when the face lists are rebuilt
   std::vector<char> boundary_, locked_, seam_;
   std::size_t alive_faces_ = 0;
   std::vector<char> alive_;                                 // faces not collapsed
