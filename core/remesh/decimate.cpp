@@ -565,24 +565,19 @@ class Decimator {
             if (has_col_) col_[3 * f + k] = new_col;
           }
       }
-    // Everything next to the collapse waits for the next pass.
-    for (Index v : {gone, keep})
-      for (Index f : faces(v))
-        for (Index w : tri_[f]) busy_[w] = 1;
     // The faces on the edge (in both lists) go; gone's others move to keep, whose new list
-    // (the two merged, in face order) goes to the end of the storage.
+    // (the two merged, in face order) goes to the end of the storage. Every vertex of these
+    // faces waits for the next pass.
     merged_.clear();
     const auto fg = faces(gone), fk = faces(keep);
     for (auto i = fg.begin(), j = fk.begin(); i != fg.end() || j != fk.end();) {
-      if (j == fk.end() || (i != fg.end() && *i < *j)) {
-        for (Index& w : tri_[*i])
-          if (w == gone) w = keep;
-        merged_.push_back(*i++);
-      } else if (i == fg.end() || *j < *i) {
-        merged_.push_back(*j++);
-      } else {  // on the edge
-        const Index f = *i;
-        ++i, ++j;
+      const bool of_gone = j == fk.end() || (i != fg.end() && *i <= *j);
+      const bool of_keep = i == fg.end() || (j != fk.end() && *j <= *i);
+      const Index f = of_gone ? *i : *j;
+      i += of_gone;
+      j += of_keep;
+      for (Index w : tri_[f]) busy_[w] = 1;
+      if (of_gone && of_keep) {  // on the edge
         alive_[f] = 0;
         --alive_faces_;
         for (Index w : tri_[f])
@@ -592,7 +587,12 @@ class Decimator {
             Index* at = std::find(first, last, f);
             std::copy(at + 1, last, at);
           }
+        continue;
       }
+      if (of_gone)
+        for (Index& w : tri_[f])
+          if (w == gone) w = keep;
+      merged_.push_back(f);
     }
     vface_count_[gone] = 0;
     vface_start_[keep] = static_cast<Index>(vface_.size());
