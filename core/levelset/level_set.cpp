@@ -30,6 +30,18 @@ inline double godunov(const double a[3], const double b[3], bool outward) {
   return std::sqrt(s);
 }
 
+// Sizes a buffer whose contents are about to be overwritten: when it must grow, it is
+// allocated afresh (nothing copied) with a quarter to spare, so a band that grows a little
+// at each rebuild does not reallocate, and page-fault, its buffers every time.
+template <class T>
+void fit(std::vector<T>& v, std::size_t n) {
+  if (n > v.capacity()) {
+    std::vector<T>().swap(v);
+    v.reserve(n + n / 4);
+  }
+  v.resize(n);
+}
+
 // A field's values at the grid's samples, each computed once, when first asked for, in
 // blocks allocated as the front reaches them: a morph toward a mesh costs one distance query
 // per sample rather than one per sample and step. Thread-safe.
@@ -219,47 +231,120 @@ void LevelSet::for_each_active(F&& f) const {
   }
 }
 
-template <class F>
+template <int H>
+void LevelSet::gather(std::size_t s, float* out) const {
+  constexpr int W = Stencil<H>::kWidth;
+  const auto [bi, bj, bk] = blocks_[s];
+  const int nx = grid_.samples[0], ny = grid_.samples[1], nz = grid_.samples[2];
+  const int i0 = bi * kBlock, j0 = bj * kBlock - H, k0 = bk * kBlock - H;
+  const bool whole = i0 + kBlock <= nx;  // the block's own columns all in the grid
+  auto value = [&](int i, int j, int k) { return block_value(block_index(i >> 3, j >> 3, k >> 3), std::size_t(local_index(i, j, k))); };
+  for (int z = 0; z < W; ++z) {
+    const int k = std::clamp(k0 + z, 0, nz - 1);
+    for (int y = 0; y < W; ++y) {
+      const int j = std::clamp(j0 + y, 0, ny - 1);
+      float* row = out + (z * W + y) * W;
+      // The block's own columns: a row of the block at (bi, j, k), one lookup.
+      if (whole) {
+        const std::size_t b = block_index(bi, j >> 3, k >> 3);
+        const std::int32_t slot = table_[b];
+        if (slot < 0)
+          std::fill_n(row + H, kBlock, sign_[b] * background_);
+        else
+          std::copy_n(&data_[std::size_t(slot) * kBlockVoxels + std::size_t(local_index(0, j, k))], kBlock, row + H);
+      } else {
+        for (int x = 0; x < kBlock; ++x) row[H + x] = value(std::min(i0 + x, nx - 1), j, k);
+      }
+      for (int x = 0; x < H; ++x) {
+        row[x] = value(std::clamp(i0 - H + x, 0, nx - 1), j, k);
+        row[H + kBlock + x] = value(std::min(i0 + kBlock + x, nx - 1), j, k);
+      }
+    }
+  }
+}
+
+bool LevelSet::idle(const std::vector<std::uint8_t>& mask, std::size_t s) {
+  if (mask.empty()) return false;
+  const std::uint8_t* rows = &mask[s * kBlockRows];
+  return std::all_of(rows, rows + kBlockRows, [](std::uint8_t r) { return r == 0; });
+}
+
+template <int H, class F>
 void LevelSet::for_each_live(F&& f) const {
   const long n = long(blocks_.size());
 #pragma omp parallel for schedule(static)
   for (long s = 0; s < n; ++s) {
+    if (idle(live_, std::size_t(s))) continue;
+    float pad[Stencil<H>::kVolume];
+    gather<H>(std::size_t(s), pad);
     const auto [bi, bj, bk] = blocks_[std::size_t(s)];
     for (int row = 0; row < kBlockRows; ++row) {
       const std::size_t first = std::size_t(s) * kBlockVoxels + std::size_t(row) * kBlock;
       const int y = row & (kBlock - 1), z = row / kBlock;
-      for (unsigned b = live_bits(first); b; b &= b - 1) {
+      const float* centre = pad + ((z + H) * Stencil<H>::kWidth + y + H) * Stencil<H>::kWidth + H;
+      for (unsigned b = row_bits(live_, first); b; b &= b - 1) {
         const int x = std::countr_zero(b);
-        f(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, first + std::size_t(x));
+        f(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, first + std::size_t(x), Stencil<H>{centre + x});
       }
     }
   }
 }
 
 template <class F>
-double LevelSet::step(F&& update, bool local) {
+double LevelSet::step(F&& update) {
   // One pass: the update, clamped to the band, and how far the zero set moved (the largest
-  // change next to it). A local scheme's pass leaves the samples outside live_ as they are.
-  spare_.resize(data_.size());
+  // change next to it).
+  fit(spare_, data_.size());
+  const float close = float(1.5 * grid_.spacing);
+  const float bound = dense() ? std::numeric_limits<float>::infinity() : background_;
+  const long n = long(data_.size());
+  float most = 0;
+#pragma omp parallel for schedule(static) reduction(max : most)
+  for (long q = 0; q < n; ++q) {
+    const std::size_t slot = std::size_t(q);
+    const auto& c = blocks_[slot / kBlockVoxels];
+    const int l = int(slot % kBlockVoxels);
+    const float old = data_[slot];
+    const float v = std::clamp(float(update(c[0] * kBlock + (l & 7), c[1] * kBlock + (l >> 3 & 7), c[2] * kBlock + (l >> 6), old, slot)), -bound, bound);
+    spare_[slot] = v;
+    if (std::abs(old) < close) most = std::max(most, std::abs(v - old));
+  }
+  std::swap(data_, spare_);
+  return most;
+}
+
+template <class F>
+double LevelSet::stencil_step(F&& update, const std::vector<std::uint8_t>& mask) {
+  // As step(), from each block's padded copy (gather), over the live samples: a row's others
+  // keep their values, and a block with none is copied whole.
+  fit(spare_, data_.size());
   const float close = float(1.5 * grid_.spacing);
   const float bound = dense() ? std::numeric_limits<float>::infinity() : background_;
   const long n = long(blocks_.size());
+  constexpr int W = Stencil<1>::kWidth;
   float most = 0;
 #pragma omp parallel for schedule(static) reduction(max : most)
   for (long s = 0; s < n; ++s) {
-    const auto [bi, bj, bk] = blocks_[std::size_t(s)];
     const std::size_t base = std::size_t(s) * kBlockVoxels;
+    if (idle(mask, std::size_t(s))) {
+      std::copy_n(&data_[base], kBlockVoxels, &spare_[base]);
+      continue;
+    }
+    float pad[Stencil<1>::kVolume];
+    gather<1>(std::size_t(s), pad);
+    const auto [bi, bj, bk] = blocks_[std::size_t(s)];
     for (int row = 0; row < kBlockRows; ++row) {
       const std::size_t first = base + std::size_t(row) * kBlock;
-      // A row's live samples (bit x: sample x); the others keep their values.
-      const unsigned bits = local ? live_bits(first) : 0xffu;
+      const unsigned bits = row_bits(mask, first);
       if (bits != 0xffu) std::copy_n(&data_[first], kBlock, &spare_[first]);
       const int y = row & (kBlock - 1), z = row / kBlock;
+      const float* centre = pad + ((z + 1) * W + y + 1) * W + 1;
       for (unsigned b = bits; b; b &= b - 1) {
         const int x = std::countr_zero(b);
         const std::size_t slot = first + std::size_t(x);
         const float old = data_[slot];
-        const float v = std::clamp(float(update(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, old, slot)), -bound, bound);
+        const float v = std::clamp(float(update(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, old, slot, Stencil<1>{centre + x})),
+                                   -bound, bound);
         spare_[slot] = v;
         if (std::abs(old) < close) most = std::max(most, std::abs(v - old));
       }
@@ -269,7 +354,7 @@ double LevelSet::step(F&& update, bool local) {
   return most;
 }
 
-void LevelSet::mark_live(bool motion) {
+void LevelSet::mark_live(double motion) {
   // The samples with |φ| below the band's edge value, grown by r voxels along each axis in
   // turn (a box). As bits: one byte per row of a block (bit x of row (y, z)).
   live_.clear();
@@ -282,7 +367,7 @@ void LevelSet::mark_live(bool motion) {
   // distance (a steep one is below the edge value only close to its zero set): the band and
   // a voxel, all the distances it must fill in. At most a block: a row reaches at most one
   // block beyond on either side.
-  const int r = std::min(motion ? int(std::ceil(motion_budget() / grid_.spacing)) + 1 : band_ + 1, kBlock);
+  const int r = std::min(motion > 0 ? int(std::ceil(motion / grid_.spacing)) + 1 : band_ + 1, kBlock);
   const long n = long(blocks_.size());
   std::vector<std::uint8_t>& from = live_scratch_;
   from.resize(blocks_.size() * kBlockRows);
@@ -345,7 +430,8 @@ void LevelSet::clamp_to_band() {
 
 // ---------------------------------------------------------------- the band
 
-void LevelSet::rebuild_band(Progress& progress, bool upkeep) {
+void LevelSet::rebuild_band(Progress& progress, double motion) {
+  const bool upkeep = motion > 0;
   // Reinitialisation steps carry distances 0.45 voxels each: from a field that may be far
   // from a distance, from the zero set across the whole band (2·band + 2 steps); in upkeep,
   // from the samples within two voxels of the zero set (which keep their values) to the
@@ -389,12 +475,7 @@ void LevelSet::rebuild_band(Progress& progress, bool upkeep) {
         }
   }
   std::vector<std::array<int, 3>> blocks;
-  // (Into the step's spare buffer, free between steps: a fresh one would cost a page fault
-  // per 4 KiB, more than the copy.)
-  std::vector<float>& data = spare_;
-  data.clear();
-  data.reserve(data_.size());
-  std::vector<char> fresh;
+  std::vector<std::int32_t> from;  // per new block: its old slot, or −1 (just activated)
   std::vector<std::int32_t> table(table_.size(), -1);
   for (int bk = 0; bk < nb_[2]; ++bk)
     for (int bj = 0; bj < nb_[1]; ++bj)
@@ -405,18 +486,27 @@ void LevelSet::rebuild_band(Progress& progress, bool upkeep) {
         if (!want[b]) continue;
         table[b] = std::int32_t(blocks.size());
         blocks.push_back({bi, bj, bk});
-        fresh.push_back(old < 0);
-        if (old >= 0) {
-          data.insert(data.end(), data_.begin() + std::ptrdiff_t(old) * kBlockVoxels,
-                      data_.begin() + std::ptrdiff_t(old + 1) * kBlockVoxels);
-        } else {
-          data.insert(data.end(), kBlockVoxels, sign_[b] * background_);  // new: distances come from reinit
-        }
+        from.push_back(old);
       }
+  // Into the step's spare buffer, free between steps (a fresh one would cost a page fault
+  // per 4 KiB, more than the copy).
+  fit(spare_, blocks.size() * kBlockVoxels);
+  std::vector<char> fresh(blocks.size());
+  const long m = long(blocks.size());
+#pragma omp parallel for schedule(static)
+  for (long t = 0; t < m; ++t) {
+    float* out = &spare_[std::size_t(t) * kBlockVoxels];
+    const std::int32_t old = from[std::size_t(t)];
+    fresh[std::size_t(t)] = old < 0;
+    if (old >= 0)
+      std::copy_n(&data_[std::size_t(old) * kBlockVoxels], kBlockVoxels, out);
+    else  // new: distances come from the reinitialisation
+      std::fill_n(out, kBlockVoxels, sign_[block_index(blocks[std::size_t(t)][0], blocks[std::size_t(t)][1], blocks[std::size_t(t)][2])] * background_);
+  }
   blocks_ = std::move(blocks);
   std::swap(data_, spare_);
   table_ = std::move(table);
-  mark_live(upkeep);
+  mark_live(motion);
   reinit_iterations(iterations, &progress, false, &fresh);
 }
 
@@ -587,26 +677,29 @@ void LevelSet::csg(Csg op, const implicit::Node& field, Progress& progress) {
 
 void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcell, const std::vector<char>* fresh) {
   const double h = grid_.spacing;
-  // One pass over φ₀ (the values now) for what the iterations need of it: its smoothed sign
-  // S(φ₀) = φ₀ / √(φ₀² + h²), and, Russo–Smereka, the samples next to the interface pinned
-  // to their distance estimate D = φ₀ / |∇φ₀|, so the zero set stays where it is (NaN: free).
-  reinit_speed_.resize(data_.size());
-  reinit_pinned_.resize(data_.size());
-  // (The samples outside live_, which the iterations leave as they are, need neither.)
-  for_each_live([&](int i, int j, int k, std::size_t slot) {
+  // One pass over φ₀ (the values now) for what the iterations need of it, one value per
+  // sample: its smoothed sign S(φ₀) = φ₀ / √(φ₀² + h²), or, Russo–Smereka, for the samples
+  // next to the interface (`pinned` bits), their distance estimate D = φ₀ / |∇φ₀|, which
+  // they move to so the zero set stays where it is. Samples that keep their values (upkeep,
+  // below) leave the iterations' mask; so do those outside live_.
+  fit(reinit_value_, data_.size());
+  if (live_.empty())
+    reinit_mask_.assign(blocks_.size() * kBlockRows, 0xffu);
+  else
+    reinit_mask_ = live_;
+  reinit_pinned_.assign(blocks_.size() * kBlockRows, 0);
+  for_each_live<2>([&](int, int, int, std::size_t slot, const Stencil<2>& st) {
     const double p = data_[slot];
-    reinit_speed_[slot] = float(p / std::sqrt(p * p + h * h));
-    float& pin = reinit_pinned_[slot];
-    pin = std::numeric_limits<float>::quiet_NaN();
-    const float nbr[6] = {near<-1, 0, 0>(i, j, k, slot), near<1, 0, 0>(i, j, k, slot), near<0, -1, 0>(i, j, k, slot),
-                          near<0, 1, 0>(i, j, k, slot),  near<0, 0, -1>(i, j, k, slot), near<0, 0, 1>(i, j, k, slot)};
+    const std::size_t row = slot / kBlock;
+    const std::uint8_t bit = std::uint8_t(1u << (slot % kBlock));
+    reinit_value_[slot] = float(p / std::sqrt(p * p + h * h));
+    const float nbr[6] = {st.at<-1, 0, 0>(), st.at<1, 0, 0>(), st.at<0, -1, 0>(), st.at<0, 1, 0>(), st.at<0, 0, -1>(), st.at<0, 0, 1>()};
     bool crossing = p == 0;
     for (float q : nbr) crossing |= (q < 0) != (p < 0);
     // (Not in a block just activated: its values are placeholders, the band's edge value.)
     const bool upkeep = !subcell && std::abs(p) < 2 * h && !(fresh && (*fresh)[slot / kBlockVoxels]);
     if (!crossing && !upkeep) return;
-    const float far[6] = {near<-2, 0, 0>(i, j, k, slot), near<2, 0, 0>(i, j, k, slot), near<0, -2, 0>(i, j, k, slot),
-                          near<0, 2, 0>(i, j, k, slot),  near<0, 0, -2>(i, j, k, slot), near<0, 0, 2>(i, j, k, slot)};
+    const float far[6] = {st.at<-2, 0, 0>(), st.at<2, 0, 0>(), st.at<0, -2, 0>(), st.at<0, 2, 0>(), st.at<0, 0, -2>(), st.at<0, 0, 2>()};
     if (upkeep) {
       // Upkeep: the samples within two voxels of a sign change stay as they are. (Not every
       // |φ| < 2h: where φ has flattened out with no zero set near, it must become a
@@ -614,7 +707,7 @@ void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcel
       bool close = crossing;
       for (float q : far) close |= (q < 0) != (p < 0);
       if (close) {
-        pin = float(p);
+        reinit_mask_[row] &= std::uint8_t(~bit);
         return;
       }
     }
@@ -626,30 +719,31 @@ void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcel
       const double diff = (8.0 * (nbr[2 * d + 1] - nbr[2 * d]) - (far[2 * d + 1] - far[2 * d])) / 12.0;
       g2 += diff * diff;
     }
-    pin = float(p * h / std::max(std::sqrt(g2), 1e-6 * h));
+    reinit_value_[slot] = float(p * h / std::max(std::sqrt(g2), 1e-6 * h));
+    reinit_pinned_[row] |= bit;
   });
   for (int it = 0; it < iterations; ++it) {
     if (progress && it % 4 == 0) progress->check();
-    step([&](int i, int j, int k, float, std::size_t slot) { return reinit_update(i, j, k, slot); }, true);
+    stencil_step([&](int, int, int, float c, std::size_t slot, const Stencil<1>& st) { return reinit_update(slot, c, st); }, reinit_mask_);
   }
 }
 
-double LevelSet::reinit_update(int i, int j, int k, std::size_t slot) const {
+double LevelSet::reinit_update(std::size_t slot, double c, const Stencil<1>& st) const {
   const double h = grid_.spacing;
   const double dt = 0.45 * h;
-  const double c = data_[slot];
-  const double s = reinit_speed_[slot];  // S(φ₀), see reinit_iterations
-  const float pin = reinit_pinned_[slot];
-  if (!std::isnan(pin)) return c - 0.45 * ((s < 0 ? -1 : 1) * std::abs(c) - pin);
+  const float v = reinit_value_[slot];  // see reinit_iterations
+  // Pinned: toward D (whose sign is φ₀'s).
+  if (reinit_pinned_[slot / kBlock] >> (slot % kBlock) & 1u) return c - 0.45 * ((v < 0 ? -1 : 1) * std::abs(c) - v);
+  const double s = v;
   double a[3], b[3];
-  one_sided(i, j, k, slot, c, a, b);
+  one_sided(st, c, a, b);
   return c - dt * s * (godunov(a, b, s > 0) / h - 1);
 }
 
 LevelSet::StepReport LevelSet::reinitialize(int iterations, Progress& progress) {
   // In stretches of 10, each starting from the last one's φ: the first estimates of the
   // distance next to the zero set come from a φ that may be far from a distance.
-  mark_live(false);
+  mark_live(0);
   for (int done = 0; done < iterations; done += 10) reinit_iterations(std::min(10, iterations - done), &progress, true);
   progress.update("reinitialize", 1.0);
   return {0.45 * grid_.spacing, iterations};
@@ -659,19 +753,23 @@ LevelSet::StepReport LevelSet::reinitialize(int iterations, Progress& progress) 
 
 namespace {
 // Runs `steps` steps of `one`, rebuilding the band whenever the front may have moved
-// half of what the band holds. `one` returns how far the front moved at most.
+// `budget`, and after the last step (once: not again right after a rebuild). `one` returns
+// how far the front moved at most.
 template <class Step, class Rebuild>
 void run_steps(int steps, double budget, const char* stage, Progress& progress, Step&& one, Rebuild&& rebuild) {
   double moved = 0;
+  bool pending = false;  // steps since the last rebuild
   for (int s = 0; s < steps; ++s) {
     progress.update(stage, double(s) / steps);
     moved += one();
+    pending = true;
     if (moved >= budget) {
       rebuild();
       moved = 0;
+      pending = false;
     }
   }
-  rebuild();
+  if (pending) rebuild();
 }
 }  // namespace
 
@@ -681,16 +779,17 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
   const bool outward = distance > 0;
   const int steps = int(std::ceil(std::abs(distance) / (0.45 * h)));
   const double dt = std::abs(distance) / steps;  // speed 1: CFL dt ≤ 0.45 h
-  mark_live(true);
-  run_steps(steps, motion_budget(), outward ? "dilate" : "erode", progress, [&] {
-    const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
+  const double budget = motion_budget(true);
+  mark_live(budget);
+  run_steps(steps, budget, outward ? "dilate" : "erode", progress, [&] {
+    const double moved = stencil_step([&](int, int, int, float phi, std::size_t, const Stencil<1>& st) {
       const double c = phi;
       double a[3], b[3];
-      one_sided(i, j, k, slot, c, a, b);
+      one_sided(st, c, a, b);
       return outward ? c - dt * godunov(a, b, true) / h : c + dt * godunov(a, b, false) / h;
-    }, true);
+    }, live_);
     return moved;
-  }, [&] { rebuild_band(progress, true); });
+  }, [&] { rebuild_band(progress, budget); });
   return {dt, steps};
 }
 
@@ -701,18 +800,19 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
   const int steps = int(std::ceil(time / (0.45 * h)));
   const double dt = time / steps;
   SampleCache target_at(target, grid_, nb_);
-  mark_live(true);
-  run_steps(steps, motion_budget(), "morph", progress, [&] {
-    const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
+  const double budget = motion_budget(true);
+  mark_live(budget);
+  run_steps(steps, budget, "morph", progress, [&] {
+    const double moved = stencil_step([&](int i, int j, int k, float phi, std::size_t, const Stencil<1>& st) {
       const double f = -std::clamp(target_at(i, j, k) / ramp, -1.0, 1.0);
       if (f == 0) return double(phi);
       const double c = phi;
       double a[3], b[3];
-      one_sided(i, j, k, slot, c, a, b);
+      one_sided(st, c, a, b);
       return c - dt * f * godunov(a, b, f > 0) / h;
-    }, true);
+    }, live_);
     return moved;
-  }, [&] { rebuild_band(progress, true); });
+  }, [&] { rebuild_band(progress, budget); });
   return {dt, steps};
 }
 
@@ -725,26 +825,27 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
     steps = int(std::ceil(time / max_dt));
     dt = time / steps;
   }
-  mark_live(true);
-  run_steps(steps, motion_budget(), "smooth", progress, [&] {
-    const double moved = step([&](int i, int j, int k, float phi, std::size_t slot) {
+  const double budget = motion_budget();
+  mark_live(budget);
+  run_steps(steps, budget, "smooth", progress, [&] {
+    const double moved = stencil_step([&](int, int, int, float phi, std::size_t, const Stencil<1>& st) {
       const double c = phi;
-      const double xm = near<-1, 0, 0>(i, j, k, slot), xp = near<1, 0, 0>(i, j, k, slot), ym = near<0, -1, 0>(i, j, k, slot), yp = near<0, 1, 0>(i, j, k, slot);
-      const double zm = near<0, 0, -1>(i, j, k, slot), zp = near<0, 0, 1>(i, j, k, slot);
+      const double xm = st.at<-1, 0, 0>(), xp = st.at<1, 0, 0>(), ym = st.at<0, -1, 0>(), yp = st.at<0, 1, 0>();
+      const double zm = st.at<0, 0, -1>(), zp = st.at<0, 0, 1>();
       const double px = (xp - xm) / (2 * h), py = (yp - ym) / (2 * h), pz = (zp - zm) / (2 * h);
       const double pxx = (xp - 2 * c + xm) / (h * h), pyy = (yp - 2 * c + ym) / (h * h), pzz = (zp - 2 * c + zm) / (h * h);
-      const double pxy = (near<1, 1, 0>(i, j, k, slot) - near<1, -1, 0>(i, j, k, slot) - near<-1, 1, 0>(i, j, k, slot) + near<-1, -1, 0>(i, j, k, slot)) / (4 * h * h);
-      const double pxz = (near<1, 0, 1>(i, j, k, slot) - near<1, 0, -1>(i, j, k, slot) - near<-1, 0, 1>(i, j, k, slot) + near<-1, 0, -1>(i, j, k, slot)) / (4 * h * h);
-      const double pyz = (near<0, 1, 1>(i, j, k, slot) - near<0, 1, -1>(i, j, k, slot) - near<0, -1, 1>(i, j, k, slot) + near<0, -1, -1>(i, j, k, slot)) / (4 * h * h);
+      const double pxy = (st.at<1, 1, 0>() - st.at<1, -1, 0>() - st.at<-1, 1, 0>() + st.at<-1, -1, 0>()) / (4 * h * h);
+      const double pxz = (st.at<1, 0, 1>() - st.at<1, 0, -1>() - st.at<-1, 0, 1>() + st.at<-1, 0, -1>()) / (4 * h * h);
+      const double pyz = (st.at<0, 1, 1>() - st.at<0, 1, -1>() - st.at<0, -1, 1>() + st.at<0, -1, -1>()) / (4 * h * h);
       const double g2 = px * px + py * py + pz * pz;
       if (g2 < 1e-12) return c;
       // κ|∇φ| with κ = ∇·(∇φ/|∇φ|), the sum of the principal curvatures.
       const double num = pxx * (py * py + pz * pz) + pyy * (px * px + pz * pz) + pzz * (px * px + py * py) -
                          2 * (px * py * pxy + px * pz * pxz + py * pz * pyz);
       return c + dt * num / g2;
-    }, true);
+    }, live_);
     return moved;
-  }, [&] { rebuild_band(progress, true); });
+  }, [&] { rebuild_band(progress, budget); });
   return {dt, steps};
 }
 
@@ -765,7 +866,7 @@ LevelSet::StepReport LevelSet::advect(const std::function<Vec3d(const Vec3d&)>& 
   const int steps = int(std::ceil(time * fastest / h));
   const double dt = time / steps;
   run_steps(steps, motion_budget(), "advect", progress, [&] { return advect_once(velocity, dt); },
-            [&] { rebuild_band(progress, true); });
+            [&] { rebuild_band(progress, motion_budget()); });
   return {dt, steps};
 }
 
@@ -794,7 +895,7 @@ void LevelSet::advect_step(const std::function<Vec3d(const Vec3d&)>& velocity, d
   for (int s = 0; s < steps; ++s) {
     pending_motion_ += advect_once(velocity, dt / steps, cubic, at_sample);
     if (!dense() && pending_motion_ >= reach) {
-      rebuild_band(progress, true);
+      rebuild_band(progress, motion_budget());
       pending_motion_ = 0;
     }
   }

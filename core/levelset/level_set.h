@@ -155,39 +155,76 @@ class LevelSet {
       return data_[std::size_t(std::ptrdiff_t(slot) + dx + kBlock * dy + kBlock * kBlock * dz)];
     return at(i + dx, j + dy, k + dz);
   }
-  //! The backward (a) and forward (b) differences of φ along each axis at the active sample
-  //! (i, j, k) in `slot`, whose value is c: the upwind schemes' stencil, undivided by h.
-  void one_sided(int i, int j, int k, std::size_t slot, double c, double a[3], double b[3]) const {
-    a[0] = c - near<-1, 0, 0>(i, j, k, slot), a[1] = c - near<0, -1, 0>(i, j, k, slot), a[2] = c - near<0, 0, -1>(i, j, k, slot);
-    b[0] = near<1, 0, 0>(i, j, k, slot) - c, b[1] = near<0, 1, 0>(i, j, k, slot) - c, b[2] = near<0, 0, 1>(i, j, k, slot) - c;
+  //! A sample's neighbourhood in a copy of its block padded by H samples on every side (see
+  //! gather): at<dx, dy, dz>() is φ at (i + dx, j + dy, k + dz) as at() gives it, read with
+  //! fixed strides and no test for the block's or the grid's edges.
+  template <int H>
+  struct Stencil {
+    static constexpr int kWidth = kBlock + 2 * H, kVolume = kWidth * kWidth * kWidth;
+    const float* centre;
+    template <int dx, int dy, int dz>
+    float at() const {
+      static_assert(dx >= -H && dx <= H && dy >= -H && dy <= H && dz >= -H && dz <= H);
+      return centre[dx + kWidth * (dy + kWidth * dz)];
+    }
+  };
+  //! Block `s`'s samples and the H layers around it, (kBlock + 2H)³ values, x fastest, as
+  //! at() gives them: from the neighbouring blocks, the band's edge value where those are
+  //! inactive, clamped at the grid's walls.
+  template <int H> void gather(std::size_t s, float* out) const;
+  //! The backward (a) and forward (b) differences of φ along each axis at a sample whose
+  //! value is c: the upwind schemes' stencil, undivided by h.
+  template <int H>
+  static void one_sided(const Stencil<H>& st, double c, double a[3], double b[3]) {
+    a[0] = c - st.template at<-1, 0, 0>(), a[1] = c - st.template at<0, -1, 0>(), a[2] = c - st.template at<0, 0, -1>();
+    b[0] = st.template at<1, 0, 0>() - c, b[1] = st.template at<0, 1, 0>() - c, b[2] = st.template at<0, 0, 1>() - c;
   }
   //! Runs f(i, j, k, slot) for every active sample, blocks in parallel.
   template <class F> void for_each_active(F&& f) const;
-  //! The same over the live samples only (all of them where live_ is empty).
-  template <class F> void for_each_live(F&& f) const;
+  //! f(i, j, k, slot, stencil) for every live sample (all of them where live_ is empty),
+  //! with its neighbourhood out to H samples, blocks in parallel.
+  template <int H, class F> void for_each_live(F&& f) const;
+  //! The samples of the block row starting at `first` that `mask` holds (bit x: sample
+  //! first + x; all of them where the mask is empty), and whether it holds none of block s.
+  //! Masks (live_, reinit_mask_) have one byte per block row.
+  static unsigned row_bits(const std::vector<std::uint8_t>& mask, std::size_t first) {
+    return mask.empty() ? 0xffu : mask[first / kBlock];
+  }
+  static bool idle(const std::vector<std::uint8_t>& mask, std::size_t s);
   //! One explicit step computed from the current values into the spare buffer (clamped to
   //! the band), then swapped; returns how far the zero set moved at most. `update(i, j, k,
   //! φ, slot)` gives a sample's new value.
-  //! `local`: the update reads only the sample's neighbours (offset, morph, curvature flow,
-  //! reinitialisation), so samples outside live_ are left as they are.
-  template <class F> double step(F&& update, bool local = false);
-  //! live_: the samples within a voxel more than the motion budget (`motion`; else the band)
-  //! per axis of one whose |φ| is below the band's edge value. Between two band rebuilds the
-  //! front moves less than that, so under a local scheme the others keep the edge value.
-  //! Marked at each rebuild and at the start of each local operation; empty when dense.
-  void mark_live(bool motion);
-  //! The live samples of the block row starting at `first` (bit x: sample first + x; all of
-  //! them when dense): one byte per row.
-  unsigned live_bits(std::size_t first) const { return live_.empty() ? 0xffu : live_[first / kBlock]; }
+  template <class F> double step(F&& update);
+  //! The same for a scheme that reads the sample's neighbours out to one sample (offset,
+  //! morph, curvature flow, reinitialisation): `update(i, j, k, φ, slot, stencil)`. Such a
+  //! scheme moves values only near the front, so samples outside `mask` (live_, or a
+  //! narrower one) are left as they are.
+  template <class F> double stencil_step(F&& update, const std::vector<std::uint8_t>& mask);
+  //! live_: the samples within a voxel more than `motion` (a motion budget, model units; 0:
+  //! the band) per axis of one whose |φ| is below the band's edge value. Between two band
+  //! rebuilds the front moves less than that, so under a local scheme the others keep the
+  //! edge value. Marked at each rebuild and at the start of each local operation; empty when
+  //! dense.
+  void mark_live(double motion);
   //! One semi-Lagrangian step (RK2 backtrace, tricubic or trilinear); returns the front's motion.
   double advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic = true,
                      const std::function<Vec3d(int, int, int)>* at_sample = nullptr);
-  double motion_budget() const { return dense() ? 1e30 : 0.5 * (band_ - 1) * grid_.spacing; }
-  double reinit_update(int i, int j, int k, std::size_t slot) const;
+  //! How far the front may move between two band rebuilds. Upwind motions (offset, morph):
+  //! band − 1 voxels. The band's clamp at its edge disturbs φ there, and under an upwind
+  //! scheme at the CFL step those errors travel along the characteristics, outward with the
+  //! front, not toward it: on the CSG scene an erosion by 8 voxels at 128³ agreed with the
+  //! dense grid within 0.05 voxel this way, and within 1.25 voxels with rebuilds twice as
+  //! often (each rebuild's reinitialisation disturbs too). Curvature flow and advection keep
+  //! half that: with band − 1, the full-turn rotation test lost 2.6% of its volume, not < 2%.
+  double motion_budget(bool upwind = false) const {
+    return dense() ? 1e30 : (upwind ? 1.0 : 0.5) * (band_ - 1) * grid_.spacing;
+  }
+  double reinit_update(std::size_t slot, double c, const Stencil<1>& st) const;
   //! Narrow band: activates blocks near the zero set and their neighbours, drops the rest,
   //! and reinitialises. Dense: reinitialises only.
-  //! `upkeep`: after a stretch of motion from a distance field (fewer iterations will do).
-  void rebuild_band(Progress& progress, bool upkeep = false);
+  //! `motion` > 0: upkeep after a stretch of motion from a distance field (fewer iterations
+  //! will do), before another of up to `motion` (model units), for which live_ is marked.
+  void rebuild_band(Progress& progress, double motion = 0);
   //! Pseudo-time steps of the reinitialisation PDE. With `subcell`, the samples next to the
   //! zero set move to their Russo–Smereka distance estimate; without, those within two voxels
   //! keep their values
@@ -204,7 +241,10 @@ class LevelSet {
   std::vector<std::int8_t> sign_;              // inactive block: −1 inside, +1 outside
   std::vector<std::array<int, 3>> blocks_;     // active blocks' coordinates
   std::vector<float> data_, spare_;            // active blocks' samples, kBlockVoxels each
-  std::vector<float> reinit_speed_, reinit_pinned_;  // a reinitialisation's S(φ₀) and subcell-fix distances
+  // A reinitialisation's S(φ₀) or subcell-fix distance per sample (see reinit_iterations),
+  // which samples have the latter, and which it updates (masks like live_).
+  std::vector<float> reinit_value_;
+  std::vector<std::uint8_t> reinit_pinned_, reinit_mask_;
   std::vector<std::uint8_t> live_, live_scratch_;    // see mark_live: bit x of byte (block, row y + 8z)
   double pending_motion_ = 0;  // front motion since the last band rebuild (advect_step)
 };
