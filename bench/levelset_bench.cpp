@@ -14,6 +14,7 @@
 #include <omp.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <string>
 
@@ -95,11 +96,18 @@ int main(int argc, char** argv) {
       levelset::LevelSet ls(g, 3);
       const double our_source = seconds([&] { ls.set_from_mesh(m.mesh, p); });
       row("signed distance from the mesh", our_source, peer_source);
+      // Each operation on a level set of its own, made as a job makes it (a copy would not
+      // keep the spare room set_from leaves its buffers for the band to grow into).
+      auto fresh = [&] {
+        levelset::LevelSet made(g, 3);
+        made.set_from_mesh(m.mesh, p);
+        return made;
+      };
       {
         auto copy = vdb->deepCopy();
         openvdb::tools::LevelSetFilter<openvdb::FloatGrid> filter(*copy);
         const double peer = seconds([&] { filter.offset(float(-2 * h)); });
-        levelset::LevelSet mine = ls;
+        levelset::LevelSet mine = fresh();
         const double ours = seconds([&] { mine.offset(2 * h, p); });
         row("dilate by 2 voxels", ours, peer);
       }
@@ -107,7 +115,7 @@ int main(int argc, char** argv) {
         auto copy = vdb->deepCopy();
         openvdb::tools::LevelSetFilter<openvdb::FloatGrid> filter(*copy);
         const double peer = seconds([&] { for (int i = 0; i < 10; ++i) filter.meanCurvature(); });
-        levelset::LevelSet mine = ls;
+        levelset::LevelSet mine = fresh();
         const double ours = seconds([&] { mine.mean_curvature_flow(10, 0, p); });
         row("mean curvature, 10 iterations", ours, peer);
       }
@@ -122,7 +130,7 @@ int main(int argc, char** argv) {
         std::size_t peer_steps = 0;
         const double peer_time = 2 * h / double(target->background());
         const double peer = seconds([&] { peer_steps = morph.advect(0, float(peer_time)); });
-        levelset::LevelSet mine = ls;
+        levelset::LevelSet mine = fresh();
         const auto sphere = implicit::sphere(centre, radius);
         levelset::LevelSet::StepReport mine_steps;
         const double ours = seconds([&] { mine_steps = mine.morph(*sphere, 2 * h, p); });
@@ -144,26 +152,36 @@ int main(int argc, char** argv) {
     }
   }
   // Narrow band against dense, Facet alone, from the CSG scene itself (a dense grid from the
-  // mesh would spend minutes on distances the comparison does not need).
-  for (int n : {128, 256}) {
-    const implicit::Grid g = grid_for(models[1].mesh, n);
-    const double h = g.spacing;
-    Progress p;
-    levelset::LevelSet narrow(g, 3), dense(g, 0);
-    narrow.set_from(*csg_scene, p);
-    dense.set_from(*csg_scene, p);
-    levelset::LevelSet a = narrow, b = dense;
-    const double narrow_offset = seconds([&] { a.offset(2 * h, p); });
-    const double dense_offset = seconds([&] { b.offset(2 * h, p); });
-    levelset::LevelSet c = narrow, d = dense;
-    const double narrow_mcf = seconds([&] { c.mean_curvature_flow(10, 0, p); });
-    const double dense_mcf = seconds([&] { d.mean_curvature_flow(10, 0, p); });
-    char line[512];
-    std::snprintf(line, sizeof line, "| csg | %d³ | %.3f / %.3f (%.1f×) | %.3f / %.3f (%.1f×) | %.0f / %.0f MB |\n", n, dense_offset,
-                  narrow_offset, dense_offset / narrow_offset, dense_mcf, narrow_mcf, dense_mcf / narrow_mcf, dense.memory_bytes() / 1e6,
-                  narrow.memory_bytes() / 1e6);
-    dense_rows += line;
-  }
+  // mesh would spend minutes on distances the comparison does not need), on the padded box
+  // of the rows above and on the cube around it (n³ samples, as the "256³" reads).
+  for (int n : {128, 256})
+    for (bool cube : {false, true}) {
+      implicit::Grid g = grid_for(models[1].mesh, n);
+      if (cube) {
+        const double side = g.spacing * (*std::max_element(g.samples.begin(), g.samples.end()) - 1);
+        Vec3d lo = g.origin;
+        for (int d = 0; d < 3; ++d) lo[d] -= 0.5 * (side - g.spacing * (g.samples[d] - 1));
+        g = implicit::make_grid(BoundingBox{lo, lo + Vec3d::Constant(side)}, n);
+      }
+      const double h = g.spacing;
+      Progress p;
+      auto made = [&](int band) {
+        levelset::LevelSet ls(g, band);
+        ls.set_from(*csg_scene, p);
+        return ls;
+      };
+      levelset::LevelSet a = made(3), b = made(0);
+      const double narrow_offset = seconds([&] { a.offset(2 * h, p); });
+      const double dense_offset = seconds([&] { b.offset(2 * h, p); });
+      levelset::LevelSet c = made(3), d = made(0);
+      const double narrow_mcf = seconds([&] { c.mean_curvature_flow(10, 0, p); });
+      const double dense_mcf = seconds([&] { d.mean_curvature_flow(10, 0, p); });
+      char line[512];
+      std::snprintf(line, sizeof line, "| csg | %d×%d×%d | %.3f / %.3f (%.1f×) | %.3f / %.3f (%.1f×) | %.0f / %.0f MB |\n", g.samples[0],
+                    g.samples[1], g.samples[2], dense_offset, narrow_offset, dense_offset / narrow_offset, dense_mcf, narrow_mcf,
+                    dense_mcf / narrow_mcf, d.memory_bytes() / 1e6, c.memory_bytes() / 1e6);
+      dense_rows += line;
+    }
   std::printf("\nNarrow band (3 voxels) against dense, Facet, one thread: dense s / narrow s.\n\n");
   std::printf("| model | grid | dilate by 2 voxels | mean curvature, 10 iterations | memory, dense / narrow |\n|---|---|---|---|---|\n%s", dense_rows.c_str());
 }

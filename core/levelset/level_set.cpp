@@ -32,7 +32,8 @@ inline double godunov(const double a[3], const double b[3], bool outward) {
 
 // Sizes a buffer whose contents are about to be overwritten: when it must grow, it is
 // allocated afresh (nothing copied) with a quarter to spare, so a band that grows a little
-// at each rebuild does not reallocate, and page-fault, its buffers every time.
+// at each rebuild does not reallocate, and page-fault, its buffers every time. (The spare
+// quarter costs no memory until it is used: untouched pages are not mapped.)
 template <class T>
 void fit(std::vector<T>& v, std::size_t n) {
   if (n > v.capacity()) {
@@ -474,38 +475,56 @@ void LevelSet::rebuild_band(Progress& progress, double motion) {
           want[block_index(a, b, c)] = 1;
         }
   }
-  std::vector<std::array<int, 3>> blocks;
-  std::vector<std::int32_t> from;  // per new block: its old slot, or −1 (just activated)
-  std::vector<std::int32_t> table(table_.size(), -1);
+  // The new band in place, so only the blocks that change are written: blocks that stay keep
+  // their slots; dropped ones free theirs, which blocks just activated take first; the
+  // holes left are filled by moving blocks from the end, the blocks left are appended.
+  std::vector<std::int32_t> holes;  // in slot order
+  for (std::size_t s = 0; s < blocks_.size(); ++s) {
+    const std::size_t b = block_index(blocks_[s][0], blocks_[s][1], blocks_[s][2]);
+    if (want[b]) continue;
+    sign_[b] = sign[s];  // dropped: keeps its side
+    table_[b] = -1;
+    holes.push_back(std::int32_t(s));
+  }
+  std::vector<char> fresh(blocks_.size(), 0);
+  std::size_t next = 0;  // the first hole not filled
   for (int bk = 0; bk < nb_[2]; ++bk)
     for (int bj = 0; bj < nb_[1]; ++bj)
       for (int bi = 0; bi < nb_[0]; ++bi) {
         const std::size_t b = block_index(bi, bj, bk);
-        const std::int32_t old = table_[b];
-        if (old >= 0 && !want[b]) sign_[b] = sign[std::size_t(old)];  // dropped: keeps its side
-        if (!want[b]) continue;
-        table[b] = std::int32_t(blocks.size());
-        blocks.push_back({bi, bj, bk});
-        from.push_back(old);
+        if (!want[b] || table_[b] >= 0) continue;
+        std::size_t slot;
+        if (next < holes.size()) {
+          slot = std::size_t(holes[next++]);
+          blocks_[slot] = {bi, bj, bk};
+        } else {
+          slot = blocks_.size();
+          blocks_.push_back({bi, bj, bk});
+          fresh.push_back(0);
+          if (data_.capacity() < blocks_.size() * kBlockVoxels) data_.reserve(blocks_.size() * kBlockVoxels * 5 / 4);
+          data_.resize(blocks_.size() * kBlockVoxels);
+        }
+        table_[b] = std::int32_t(slot);
+        fresh[slot] = 1;  // its distances come from the reinitialisation
+        std::fill_n(&data_[slot * kBlockVoxels], kBlockVoxels, sign_[b] * background_);
       }
-  // Into the step's spare buffer, free between steps (a fresh one would cost a page fault
-  // per 4 KiB, more than the copy).
-  fit(spare_, blocks.size() * kBlockVoxels);
-  std::vector<char> fresh(blocks.size());
-  const long m = long(blocks.size());
-#pragma omp parallel for schedule(static)
-  for (long t = 0; t < m; ++t) {
-    float* out = &spare_[std::size_t(t) * kBlockVoxels];
-    const std::int32_t old = from[std::size_t(t)];
-    fresh[std::size_t(t)] = old < 0;
-    if (old >= 0)
-      std::copy_n(&data_[std::size_t(old) * kBlockVoxels], kBlockVoxels, out);
-    else  // new: distances come from the reinitialisation
-      std::fill_n(out, kBlockVoxels, sign_[block_index(blocks[std::size_t(t)][0], blocks[std::size_t(t)][1], blocks[std::size_t(t)][2])] * background_);
+  std::vector<char> hole(blocks_.size(), 0);
+  for (std::size_t q = next; q < holes.size(); ++q) hole[std::size_t(holes[q])] = 1;
+  std::size_t end = blocks_.size();
+  for (std::size_t q = next; q < holes.size(); ++q) {
+    while (end > 0 && hole[end - 1]) --end;
+    const std::size_t to = std::size_t(holes[q]), from = end - 1;
+    if (to >= end) break;  // the holes left are past the end
+    std::copy_n(&data_[from * kBlockVoxels], kBlockVoxels, &data_[to * kBlockVoxels]);
+    blocks_[to] = blocks_[from];
+    fresh[to] = fresh[from];
+    table_[block_index(blocks_[to][0], blocks_[to][1], blocks_[to][2])] = std::int32_t(to);
+    hole[to] = 0;
+    --end;
   }
-  blocks_ = std::move(blocks);
-  std::swap(data_, spare_);
-  table_ = std::move(table);
+  blocks_.resize(end);
+  fresh.resize(end);
+  data_.resize(end * kBlockVoxels);
   mark_live(motion);
   reinit_iterations(iterations, &progress, false, &fresh);
 }
@@ -538,7 +557,7 @@ void LevelSet::set_from(const implicit::Node& field, Progress& progress) {
           blocks_.push_back({bi, bj, bk});
         }
     }
-    data_.assign(blocks_.size() * kBlockVoxels, 0.f);
+    fit(data_, blocks_.size() * kBlockVoxels);  // (every value is set below)
   }
   for_each_active([&](int i, int j, int k, std::size_t slot) { data_[slot] = float(field.value(grid_.point(i, j, k))); });
   progress.update("sample", 1.0);
@@ -578,7 +597,7 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
           table_[b] = std::int32_t(blocks_.size());
           blocks_.push_back({bi, bj, bk});
         }
-    data_.assign(blocks_.size() * kBlockVoxels, 0.f);
+    fit(data_, blocks_.size() * kBlockVoxels);  // (every value is set below)
   }
   // Exact distances, signed by the winding number, block by block (a dense grid's out to 3
   // blocks, and that distance beyond).
@@ -825,7 +844,7 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
     steps = int(std::ceil(time / max_dt));
     dt = time / steps;
   }
-  const double budget = motion_budget();
+  const double budget = motion_budget(true);
   mark_live(budget);
   run_steps(steps, budget, "smooth", progress, [&] {
     const double moved = stencil_step([&](int, int, int, float phi, std::size_t, const Stencil<1>& st) {

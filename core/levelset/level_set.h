@@ -209,15 +209,16 @@ class LevelSet {
   //! One semi-Lagrangian step (RK2 backtrace, tricubic or trilinear); returns the front's motion.
   double advect_once(const std::function<Vec3d(const Vec3d&)>& velocity, double dt, bool cubic = true,
                      const std::function<Vec3d(int, int, int)>* at_sample = nullptr);
-  //! How far the front may move between two band rebuilds. Upwind motions (offset, morph):
-  //! band − 1 voxels. The band's clamp at its edge disturbs φ there, and under an upwind
-  //! scheme at the CFL step those errors travel along the characteristics, outward with the
-  //! front, not toward it: on the CSG scene an erosion by 8 voxels at 128³ agreed with the
-  //! dense grid within 0.05 voxel this way, and within 1.25 voxels with rebuilds twice as
-  //! often (each rebuild's reinitialisation disturbs too). Curvature flow and advection keep
+  //! How far the front may move between two band rebuilds. Local schemes (offset, morph,
+  //! curvature flow): band − 1 voxels. The band's clamp at its edge disturbs φ there, and
+  //! under an upwind scheme at the CFL step those errors travel along the characteristics,
+  //! outward with the front, not toward it: on the CSG scene an erosion by 8 voxels at 128³
+  //! agreed with the dense grid within 0.05 voxel this way, and within 1.25 voxels with
+  //! rebuilds twice as often (each rebuild's reinitialisation disturbs too; a sphere's
+  //! curvature flow also keeps a smaller gradient error so). Semi-Lagrangian advection keeps
   //! half that: with band − 1, the full-turn rotation test lost 2.6% of its volume, not < 2%.
-  double motion_budget(bool upwind = false) const {
-    return dense() ? 1e30 : (upwind ? 1.0 : 0.5) * (band_ - 1) * grid_.spacing;
+  double motion_budget(bool local = false) const {
+    return dense() ? 1e30 : (local ? 1.0 : 0.5) * (band_ - 1) * grid_.spacing;
   }
   double reinit_update(std::size_t slot, double c, const Stencil<1>& st) const;
   //! Narrow band: activates blocks near the zero set and their neighbours, drops the rest,
