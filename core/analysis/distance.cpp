@@ -280,6 +280,46 @@ double WindingNumber::distance(const Vec3d& p, double limit) const {
   return std::sqrt(best2);
 }
 
+void WindingNumber::leaves_near(const Vec3d& lo, const Vec3d& hi, double limit, std::vector<std::uint32_t>& out) const {
+  out.clear();
+  if (nodes_.empty()) return;
+  const double limit2 = limit * limit;
+  auto gap2 = [&](const Node& n) { return (n.lo - hi).cwiseMax(lo - n.hi).cwiseMax(0.0).squaredNorm(); };
+  std::vector<std::uint32_t> stack{0};
+  while (!stack.empty()) {
+    const std::uint32_t id = stack.back();
+    stack.pop_back();
+    const Node& n = nodes_[id];
+    if (gap2(n) >= limit2) continue;
+    if (n.left == 0) {
+      out.push_back(id);
+    } else {
+      stack.push_back(n.left);
+      stack.push_back(n.right);
+    }
+  }
+}
+
+double WindingNumber::distance(const Vec3d& p, double limit, const std::vector<std::uint32_t>& leaves, std::size_t* start) const {
+  double best2 = limit * limit;
+  if (leaves.empty()) return limit;
+  const std::size_t first = start && *start < leaves.size() ? *start : 0;
+  std::size_t best = first;
+  auto visit = [&](std::size_t k) {
+    const Node& n = nodes_[leaves[k]];
+    if ((p - p.cwiseMax(n.lo).cwiseMin(n.hi)).squaredNorm() >= best2) return;
+    for (std::uint32_t t = n.begin; t < n.end; ++t) {
+      const double d2 = (closest_point_on_triangle(p, tris_[t][0], tris_[t][1], tris_[t][2]) - p).squaredNorm();
+      if (d2 < best2) best2 = d2, best = k;
+    }
+  };
+  visit(first);
+  for (std::size_t k = 0; k < leaves.size(); ++k)
+    if (k != first) visit(k);
+  if (start) *start = best;
+  return std::sqrt(best2);
+}
+
 SurfaceDeviation surface_deviation(const Mesh& a, const Mesh& b, bool dense) {
   SurfaceDeviation d;
   double sum = 0;

@@ -47,6 +47,14 @@ class WindingNumber {
   //! The exact distance from p to the nearest triangle (infinity without triangles), or
   //! `limit` when none is nearer than that (the search skips what lies beyond it).
   double distance(const Vec3d& p, double limit = std::numeric_limits<double>::infinity()) const;
+  //! The hierarchy's leaves whose boxes come within `limit` of the box [lo, hi]: every
+  //! triangle nearer than `limit` to a point of that box is in one of them.
+  void leaves_near(const Vec3d& lo, const Vec3d& hi, double limit, std::vector<std::uint32_t>& out) const;
+  //! distance(p, limit) over the triangles of `leaves` alone: the same value where the
+  //! leaves are leaves_near(box, limit) of a box holding p, without descending the hierarchy
+  //! for each point. `start`, where given, is the place in `leaves` to try first (a
+  //! neighbouring point's nearest, whose distance then bounds the rest), and receives p's.
+  double distance(const Vec3d& p, double limit, const std::vector<std::uint32_t>& leaves, std::size_t* start = nullptr) const;
 
  private:
   struct Node {

@@ -80,14 +80,23 @@ class SampleCache {
 
 // Where the faces' edges do not cancel as a chain (each edge used as often from u to v as
 // from v to u): the mesh's holes, as one ball per cluster of such edges that share vertices
-// (its vertices' centroid and, as radius, their farthest distance from it). None: closed and
+// (its vertices' centroid and, as radius, their farthest distance from it), and the edges
+// themselves with how often they are left over (the chain's boundary). None: closed and
 // consistently oriented (non-manifold edges allowed), so the winding number is an integer off
 // the surface, constant between crossings.
 struct Hole {
   Vec3d centre;
   double radius;
 };
-std::vector<Hole> holes_of(const Mesh& mesh) {
+struct RimEdge {
+  Vec3d a, b;
+  int count;  // |uses from u to v − uses from v to u|
+};
+struct Rims {
+  std::vector<Hole> holes;
+  std::vector<RimEdge> edges;
+};
+Rims rims_of(const Mesh& mesh) {
   std::unordered_map<std::uint64_t, int> balance;
   balance.reserve(2 * mesh.corners.size());
   for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
@@ -99,6 +108,7 @@ std::vector<Hole> holes_of(const Mesh& mesh) {
     }
   }
   // The unbalanced edges' vertices, in pieces joined by those edges.
+  Rims rims;
   UnionFind pieces(mesh.positions.size());
   std::vector<char> on_hole(mesh.positions.size(), 0);
   for (const auto& [edge, count] : balance) {
@@ -106,20 +116,38 @@ std::vector<Hole> holes_of(const Mesh& mesh) {
     const Index u = Index(edge >> 32), v = Index(edge & 0xffffffffu);
     on_hole[u] = on_hole[v] = 1;
     pieces.unite(u, v);
+    rims.edges.push_back({mesh.positions[u].cast<double>(), mesh.positions[v].cast<double>(), std::abs(count)});
   }
   std::unordered_map<Index, std::vector<Index>> members;
   for (Index v = 0; v < Index(on_hole.size()); ++v)
     if (on_hole[v]) members[pieces.find(v)].push_back(v);
-  std::vector<Hole> holes;
   for (const auto& [root, vs] : members) {
     Vec3d c = Vec3d::Zero();
     for (Index v : vs) c += mesh.positions[v].cast<double>();
     c /= double(vs.size());
     double r = 0;
     for (Index v : vs) r = std::max(r, (mesh.positions[v].cast<double>() - c).norm());
-    holes.push_back({c, r});
+    rims.holes.push_back({c, r});
   }
-  return holes;
+  return rims;
+}
+
+// An upper bound of |∇w| for the generalised winding number w over the box [lo, hi], off the
+// surface. The gradient of a surface's solid angle is a line integral over its boundary (the
+// Biot–Savart law: ∇Ω(p) = ∮ (x − p) × dx / |x − p|³), and for a triangle soup the shared
+// edges cancel, leaving the rim edges: |∇w| ≤ Σ count·length / (4π dist(p, edge)²), with the
+// distance bounded below by the one between the box and the edge's box. Infinite where a rim
+// edge's box meets [lo, hi].
+double winding_gradient_bound(const std::vector<RimEdge>& edges, const Vec3d& lo, const Vec3d& hi) {
+  double g = 0;
+  for (const RimEdge& e : edges) {
+    const Vec3d elo = e.a.cwiseMin(e.b), ehi = e.a.cwiseMax(e.b);
+    const Vec3d gap = (elo - hi).cwiseMax(lo - ehi).cwiseMax(0.0);
+    const double d2 = gap.squaredNorm();
+    if (!(d2 > 0)) return std::numeric_limits<double>::infinity();
+    g += e.count * (e.b - e.a).norm() / d2;
+  }
+  return g / (4 * std::numbers::pi);
 }
 
 }  // namespace
@@ -609,13 +637,16 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
   // within a voxel of the surface need their own. An open mesh (the bunny's holes) has a
   // winding number that varies off the surface and crosses ½ across each hole too, on a
   // surface spanning its rim; away from the holes it crosses ½ only at the mesh, so the same
-  // spreading holds there. Blocks that meet a ball of twice a hole's radius around it (a
-  // margin for how far the spanning surface bulges) give every sample its own.
-  const std::vector<Hole> holes = holes_of(mesh);
+  // spreading holds there. In blocks that meet a ball of twice a hole's radius around it (a
+  // margin for how far the spanning surface bulges) a sign spreads only as far as w's
+  // distance from ½ allows: each step of h along an empty segment changes w by at most h
+  // times the bound on |∇w| that the rim edges give (winding_gradient_bound), so a neighbour
+  // is on the same side while that distance, less a step's change per step, stays above 0.
+  const Rims rims = rims_of(mesh);
   auto near_hole = [&](int bi, int bj, int bk) {
     const Vec3d lo = grid_.point(bi * kBlock, bj * kBlock, bk * kBlock) - Vec3d::Constant(h);
     const Vec3d hi = lo + Vec3d::Constant((kBlock + 1) * h);
-    for (const Hole& hole : holes)
+    for (const Hole& hole : rims.holes)
       if ((hole.centre.cwiseMax(lo).cwiseMin(hi) - hole.centre).norm() <= 2 * hole.radius) return true;
     return false;
   };
@@ -631,25 +662,44 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
     auto point = [&, bi = bi, bj = bj, bk = bk](int q) {
       return grid_.point(bi * kBlock + (q & 7), bj * kBlock + (q >> 3 & 7), bk * kBlock + (q >> 6));
     };
-    const bool spread_signs = !near_hole(bi, bj, bk);
+    // How much w can change over one step of h within the block (0: signs spread freely).
+    double step_change = 0;
+    if (near_hole(bi, bj, bk)) {
+      const Vec3d lo = point(0), hi = point(kBlockVoxels - 1);
+      step_change = h * winding_gradient_bound(rims.edges, lo, hi);
+    }
     double dist[kBlockVoxels];
     std::int8_t side[kBlockVoxels] = {};
-    for (int q = 0; q < kBlockVoxels; ++q) dist[q] = winding.distance(point(q), reach);
-    int stack[kBlockVoxels];
+    double margin[kBlockVoxels];  // a lower bound of |w − ½| (where step_change > 0)
+    // The hierarchy's leaves near the block, once; each sample's search starts from the leaf
+    // that held its neighbour's nearest triangle (the previous one along the row). Where
+    // there are many (a dense grid's reach of three blocks), each sample descends the
+    // hierarchy instead.
+    std::vector<std::uint32_t> leaves;
+    winding.leaves_near(point(0), point(kBlockVoxels - 1), reach, leaves);
+    std::size_t start = 0;
+    for (int q = 0; q < kBlockVoxels; ++q)
+      dist[q] = leaves.size() <= 256 ? winding.distance(point(q), reach, leaves, &start) : winding.distance(point(q), reach);
+    int stack[6 * kBlockVoxels];
     for (int q = 0; q < kBlockVoxels; ++q) {
       if (side[q] != 0) continue;
-      side[q] = winding(point(q)) > 0.5 ? -1 : 1;
-      if (!spread_signs) continue;
+      const double w = winding(point(q));
+      side[q] = w > 0.5 ? -1 : 1;
+      margin[q] = std::abs(w - 0.5);
+      if (!(step_change < margin[q])) continue;
       int top = 0;
       stack[top++] = q;
       while (top > 0) {
         const int a = stack[--top];
+        const double left = margin[a] - step_change;  // the neighbours' bound
         const int x = a & 7, y = a >> 3 & 7, z = a >> 6;
         const int nbr[6] = {x > 0 ? a - 1 : -1, x < 7 ? a + 1 : -1, y > 0 ? a - 8 : -1, y < 7 ? a + 8 : -1, z > 0 ? a - 64 : -1, z < 7 ? a + 64 : -1};
         for (int b : nbr)
-          if (b >= 0 && side[b] == 0 && (dist[a] > spread || dist[b] > spread)) {
+          if (b >= 0 && (side[b] == 0 || (step_change > 0 && margin[b] < left)) && (dist[a] > spread || dist[b] > spread)) {
+            // (A sample reached again with a larger margin spreads again, farther.)
             side[b] = side[a];
-            stack[top++] = b;
+            margin[b] = left;
+            if ((step_change == 0 || step_change < left) && top < int(std::size(stack))) stack[top++] = b;
           }
       }
     }

@@ -176,5 +176,30 @@ TEST(WindingNumber, ProductOfHalfAnglesEqualsTheSumOfSolidAngles) {
   EXPECT_LT(inside, int(points.size()) * 4 / 5);
 }
 
+TEST(WindingNumber, DistanceOverTheLeavesNearABoxEqualsTheFullSearch) {
+  // The level set's per-block search: the leaves within a limit of a box, then each point's
+  // nearest triangle among them, against brute force over every triangle.
+  const Mesh bunny = io::read_mesh_file(testing::data_path("bun_zipper.ply"));
+  const auto tris = triangle_soup(bunny);
+  const WindingNumber w(tris);
+  const double limit = 0.004;  // a few voxels of a 128³ grid
+  int near = 0;
+  for (std::size_t f = 0; f < tris.size(); f += 2999) {
+    const Vec3d lo = tris[f][0] - Vec3d::Constant(0.003), hi = lo + Vec3d::Constant(0.006);
+    std::vector<std::uint32_t> leaves;
+    w.leaves_near(lo, hi, limit, leaves);
+    std::size_t start = 0;
+    for (int q = 0; q < 27; ++q) {
+      const Vec3d p = lo + 0.003 * Vec3d(q % 3, q / 3 % 3, q / 9);
+      double brute = limit;
+      for (const auto& t : tris) brute = std::min(brute, (closest_point_on_triangle(p, t[0], t[1], t[2]) - p).norm());
+      EXPECT_EQ(w.distance(p, limit, leaves, &start), brute);
+      EXPECT_EQ(w.distance(p, limit), brute);
+      near += brute < limit;
+    }
+  }
+  EXPECT_GT(near, 300);  // most of the 648 points had a triangle within the limit
+}
+
 }  // namespace
 }  // namespace facet
