@@ -823,7 +823,7 @@ LevelSet::StepReport LevelSet::reinitialize(int iterations, Progress& progress) 
 namespace {
 // Runs `steps` steps of `one`, rebuilding the band whenever the front may have moved
 // `budget`, and after the last step (once: not again right after a rebuild). `one` returns
-// how far the front moved at most.
+// how far the front moved at most; `rebuild(last)` is told whether more steps follow.
 template <class Step, class Rebuild>
 void run_steps(int steps, double budget, const char* stage, Progress& progress, Step&& one, Rebuild&& rebuild) {
   double moved = 0;
@@ -833,12 +833,12 @@ void run_steps(int steps, double budget, const char* stage, Progress& progress, 
     moved += one();
     pending = true;
     if (moved >= budget) {
-      rebuild();
+      rebuild(s + 1 == steps);
       moved = 0;
       pending = false;
     }
   }
-  if (pending) rebuild();
+  if (pending) rebuild(true);
 }
 }  // namespace
 
@@ -858,7 +858,7 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
       return outward ? c - dt * godunov(a, b, true) / h : c + dt * godunov(a, b, false) / h;
     }, live_);
     return moved;
-  }, [&] { rebuild_band(progress, budget); });
+  }, [&](bool last) { rebuild_band(progress, last ? settled() : budget); });
   return {dt, steps};
 }
 
@@ -881,7 +881,7 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
       return c - dt * f * godunov(a, b, f > 0) / h;
     }, live_);
     return moved;
-  }, [&] { rebuild_band(progress, budget); });
+  }, [&](bool last) { rebuild_band(progress, last ? settled() : budget); });
   return {dt, steps};
 }
 
@@ -914,7 +914,7 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
       return c + dt * num / g2;
     }, live_);
     return moved;
-  }, [&] { rebuild_band(progress, budget); });
+  }, [&](bool last) { rebuild_band(progress, last ? settled() : budget); });
   return {dt, steps};
 }
 
@@ -935,7 +935,7 @@ LevelSet::StepReport LevelSet::advect(const std::function<Vec3d(const Vec3d&)>& 
   const int steps = int(std::ceil(time * fastest / h));
   const double dt = time / steps;
   run_steps(steps, motion_budget(), "advect", progress, [&] { return advect_once(velocity, dt); },
-            [&] { rebuild_band(progress, motion_budget()); });
+            [&](bool last) { rebuild_band(progress, last ? settled() : motion_budget()); });
   return {dt, steps};
 }
 
@@ -953,9 +953,8 @@ void LevelSet::advect_step(const std::function<Vec3d(const Vec3d&)>& velocity, d
                            Progress& progress, bool cubic, const std::function<Vec3d(int, int, int)>* at_sample) {
   if (dt <= 0) return;
   // A semi-Lagrangian step carries the clamped values along with the rest (a sample the front
-  // nears takes the value from where the flow brings it), so, unlike the upwind motions, it
-  // does not need the band's values rebuilt after every (band − 1)/2 voxels of motion. What
-  // bounds it is the active blocks: they hold at least kBlock − 1 voxels around the front of
+  // nears takes the value from where the flow brings it), so what bounds a stretch of motion
+  // between rebuilds is the active blocks: they hold at least kBlock − 1 voxels around the front of
   // the last rebuild, and a backtrace from the front of now must land inside them. Steps of
   // up to `reach` voxels, with a rebuild once the front has moved `reach` since the last one,
   // land within 2·reach ≤ kBlock − 1 of it. (Fewer resamplings also smear the surface less.)

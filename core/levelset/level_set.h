@@ -220,6 +220,11 @@ class LevelSet {
   double motion_budget(bool local = false) const {
     return dense() ? 1e30 : (local ? 1.0 : 0.5) * (band_ - 1) * grid_.spacing;
   }
+  //! The motion to mark live_ for at the band's upkeep after an operation's last step: none
+  //! follows (the next operation marks its own), so live_ only has to hold what the
+  //! upkeep's reinitialisation changes, the samples within a voxel of those below the band's
+  //! edge value (and a voxel more).
+  double settled() const { return 0.5 * grid_.spacing; }
   double reinit_update(std::size_t slot, double c, const Stencil<1>& st) const;
   //! Narrow band: activates blocks near the zero set and their neighbours, drops the rest,
   //! and reinitialises. Dense: reinitialises only.
