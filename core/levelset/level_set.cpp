@@ -671,15 +671,24 @@ void LevelSet::set_from_mesh(const Mesh& mesh, Progress& progress) {
     double dist[kBlockVoxels];
     std::int8_t side[kBlockVoxels] = {};
     double margin[kBlockVoxels];  // a lower bound of |w − ½| (where step_change > 0)
-    // The hierarchy's leaves near the block, once; each sample's search starts from the leaf
-    // that held its neighbour's nearest triangle (the previous one along the row). Where
-    // there are many (a dense grid's reach of three blocks), each sample descends the
-    // hierarchy instead.
+    // The hierarchy's leaves near each eighth of the block (4³ samples), once; each sample's
+    // search starts from the leaf that held its neighbour's nearest triangle (the previous
+    // one along the row). Where there are many (a dense grid's reach of three blocks), each
+    // sample descends the hierarchy instead.
     std::vector<std::uint32_t> leaves;
-    winding.leaves_near(point(0), point(kBlockVoxels - 1), reach, leaves);
-    std::size_t start = 0;
-    for (int q = 0; q < kBlockVoxels; ++q)
-      dist[q] = leaves.size() <= 256 ? winding.distance(point(q), reach, leaves, &start) : winding.distance(point(q), reach);
+    constexpr int kHalf = kBlock / 2;
+    for (int part = 0; part < 8; ++part) {
+      const int x0 = (part & 1) * kHalf, y0 = (part >> 1 & 1) * kHalf, z0 = (part >> 2) * kHalf;
+      const int corner = (z0 * kBlock + y0) * kBlock + x0;
+      winding.leaves_near(point(corner), point(corner + ((kHalf - 1) * kBlock + kHalf - 1) * kBlock + kHalf - 1), reach, leaves);
+      std::size_t start = 0;
+      for (int z = z0; z < z0 + kHalf; ++z)
+        for (int y = y0; y < y0 + kHalf; ++y)
+          for (int x = x0; x < x0 + kHalf; ++x) {
+            const int q = (z * kBlock + y) * kBlock + x;
+            dist[q] = leaves.size() <= 256 ? winding.distance(point(q), reach, leaves, &start) : winding.distance(point(q), reach);
+          }
+    }
     int stack[6 * kBlockVoxels];
     for (int q = 0; q < kBlockVoxels; ++q) {
       if (side[q] != 0) continue;
