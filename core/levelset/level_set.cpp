@@ -4,6 +4,7 @@
 #include <bit>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numbers>
 #include <unordered_map>
@@ -267,26 +268,39 @@ void LevelSet::gather(std::size_t s, float* out) const {
   const int nx = grid_.samples[0], ny = grid_.samples[1], nz = grid_.samples[2];
   const int i0 = bi * kBlock, j0 = bj * kBlock - H, k0 = bk * kBlock - H;
   const bool whole = i0 + kBlock <= nx;  // the block's own columns all in the grid
-  auto value = [&](int i, int j, int k) { return block_value(block_index(i >> 3, j >> 3, k >> 3), std::size_t(local_index(i, j, k))); };
+  // A row's values come from three blocks along x: the one holding the (clamped) samples
+  // before it, its own and the one after. They change only where the row's (clamped) j or k
+  // enters another block: looked up then, at most nine times.
+  const int left = std::clamp(i0 - H, 0, nx - 1) >> 3, right = std::min(i0 + kBlock, nx - 1) >> 3;
+  struct Source {
+    const float* data;  // the block's values, or null: inactive, all `fill`
+    float fill;
+    float operator[](int local) const { return data ? data[local] : fill; }
+  };
+  auto source = [&](int bx, int by, int bz) {
+    const std::size_t b = block_index(bx, by, bz);
+    const std::int32_t slot = table_[b];
+    return slot < 0 ? Source{nullptr, sign_[b] * background_} : Source{&data_[std::size_t(slot) * kBlockVoxels], 0.0f};
+  };
+  int jb = -1, kb = -1;
+  Source l{}, c{}, r{};
   for (int z = 0; z < W; ++z) {
     const int k = std::clamp(k0 + z, 0, nz - 1);
     for (int y = 0; y < W; ++y) {
       const int j = std::clamp(j0 + y, 0, ny - 1);
-      float* row = out + (z * W + y) * W;
-      // The block's own columns: a row of the block at (bi, j, k), one lookup.
-      if (whole) {
-        const std::size_t b = block_index(bi, j >> 3, k >> 3);
-        const std::int32_t slot = table_[b];
-        if (slot < 0)
-          std::fill_n(row + H, kBlock, sign_[b] * background_);
-        else
-          std::copy_n(&data_[std::size_t(slot) * kBlockVoxels + std::size_t(local_index(0, j, k))], kBlock, row + H);
-      } else {
-        for (int x = 0; x < kBlock; ++x) row[H + x] = value(std::min(i0 + x, nx - 1), j, k);
+      if ((j >> 3) != jb || (k >> 3) != kb) {
+        jb = j >> 3, kb = k >> 3;
+        l = source(left, jb, kb), c = source(bi, jb, kb), r = source(right, jb, kb);
       }
+      const int at = local_index(0, j, k);
+      float* row = out + (z * W + y) * W;
+      if (whole && c.data)
+        for (int x = 0; x < kBlock; ++x) row[H + x] = c.data[at + x];
+      else
+        for (int x = 0; x < kBlock; ++x) row[H + x] = c[at + (std::min(i0 + x, nx - 1) & 7)];
       for (int x = 0; x < H; ++x) {
-        row[x] = value(std::clamp(i0 - H + x, 0, nx - 1), j, k);
-        row[H + kBlock + x] = value(std::min(i0 + kBlock + x, nx - 1), j, k);
+        row[x] = l[at + (std::clamp(i0 - H + x, 0, nx - 1) & 7)];
+        row[H + kBlock + x] = r[at + (std::min(i0 + kBlock + x, nx - 1) & 7)];
       }
     }
   }
@@ -343,9 +357,10 @@ double LevelSet::step(F&& update) {
 }
 
 template <class F>
-double LevelSet::stencil_step(F&& update, const std::vector<std::uint8_t>& mask) {
+double LevelSet::stencil_step(F&& update, const std::vector<std::uint8_t>& mask, bool synced) {
   // As step(), from each block's padded copy (gather), over the live samples: a row's others
-  // keep their values, and a block with none is copied whole.
+  // keep their values, and a block with none is copied whole, unless the spare buffer holds
+  // them already (`synced`).
   fit(spare_, data_.size());
   const float close = float(1.5 * grid_.spacing);
   const float bound = dense() ? std::numeric_limits<float>::infinity() : background_;
@@ -356,7 +371,7 @@ double LevelSet::stencil_step(F&& update, const std::vector<std::uint8_t>& mask)
   for (long s = 0; s < n; ++s) {
     const std::size_t base = std::size_t(s) * kBlockVoxels;
     if (idle(mask, std::size_t(s))) {
-      std::copy_n(&data_[base], kBlockVoxels, &spare_[base]);
+      if (!synced) std::copy_n(&data_[base], kBlockVoxels, &spare_[base]);
       continue;
     }
     float pad[Stencil<1>::kVolume];
@@ -365,15 +380,23 @@ double LevelSet::stencil_step(F&& update, const std::vector<std::uint8_t>& mask)
     for (int row = 0; row < kBlockRows; ++row) {
       const std::size_t first = base + std::size_t(row) * kBlock;
       const unsigned bits = row_bits(mask, first);
-      if (bits != 0xffu) std::copy_n(&data_[first], kBlock, &spare_[first]);
+      if (bits != 0xffu && !synced) std::copy_n(&data_[first], kBlock, &spare_[first]);
       const int y = row & (kBlock - 1), z = row / kBlock;
       const float* centre = pad + ((z + 1) * W + y + 1) * W + 1;
       for (unsigned b = bits; b; b &= b - 1) {
         const int x = std::countr_zero(b);
         const std::size_t slot = first + std::size_t(x);
         const float old = data_[slot];
-        const float v = std::clamp(float(update(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, old, slot, Stencil<1>{centre + x})),
-                                   -bound, bound);
+        const Stencil<1> st{centre + x};
+        // At the band's edge value with its six neighbours: the schemes' differences all
+        // vanish (offset, morph, curvature flow) or push it past the edge (the
+        // reinitialisation), so it stays. (Never in a dense grid: its bound is infinite.)
+        if (std::abs(old) >= bound && st.at<-1, 0, 0>() == old && st.at<1, 0, 0>() == old && st.at<0, -1, 0>() == old &&
+            st.at<0, 1, 0>() == old && st.at<0, 0, -1>() == old && st.at<0, 0, 1>() == old) {
+          spare_[slot] = old;
+          continue;
+        }
+        const float v = std::clamp(float(update(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, old, slot, st)), -bound, bound);
         spare_[slot] = v;
         if (std::abs(old) < close) most = std::max(most, std::abs(v - old));
       }
@@ -409,45 +432,51 @@ void LevelSet::mark_live(double motion) {
       for (int x = 0; x < kBlock; ++x) bits |= std::uint8_t(std::abs(v[x]) < background_) << x;
       from[std::size_t(s) * kBlockRows + std::size_t(row)] = bits;
     }
-  auto neighbour = [&](long s, int axis, int side) -> std::int32_t {
+  // A block's mask as eight words, one per z: byte y of word z is row (y, z), bit x of it
+  // sample x. Grown along x, y and z in turn, each from the last, a block with its two
+  // neighbours along the axis (none outside the grid or the band: no bits).
+  using Words = std::array<std::uint64_t, kBlock>;
+  auto words = [&](const std::vector<std::uint8_t>& mask, long s, int axis, int side) {
+    Words w{};
     std::array<int, 3> c = blocks_[std::size_t(s)];
     c[axis] += side;
-    if (c[axis] < 0 || c[axis] >= nb_[axis]) return -1;
-    return table_[block_index(c[0], c[1], c[2])];
+    if (c[axis] < 0 || c[axis] >= nb_[axis]) return w;
+    const std::int32_t b = table_[block_index(c[0], c[1], c[2])];
+    if (b >= 0) std::memcpy(w.data(), &mask[std::size_t(b) * kBlockRows], sizeof w);
+    return w;
   };
-  auto row_of = [&](std::int32_t b, int row) -> std::uint32_t {
-    return b < 0 ? 0u : from[std::size_t(b) * kBlockRows + std::size_t(row)];
-  };
-  // Along x: each row with its neighbours' as 24 bits, shifted over ±r.
-#pragma omp parallel for schedule(static)
-  for (long s = 0; s < n; ++s) {
-    const std::int32_t below = neighbour(s, 0, -1), above = neighbour(s, 0, 1);
-    for (int row = 0; row < kBlockRows; ++row) {
-      const std::uint32_t wide = row_of(below, row) | row_of(std::int32_t(s), row) << kBlock | row_of(above, row) << (2 * kBlock);
-      std::uint32_t grown = wide;
-      for (int d = 1; d <= r; ++d) grown |= wide << d | wide >> d;
-      live_[std::size_t(s) * kBlockRows + std::size_t(row)] = std::uint8_t(grown >> kBlock);
-    }
-  }
-  // Along y, then z: whole rows ORed, row (y, z) with the rows r before and after it.
-  for (int axis = 1; axis < 3; ++axis) {
-    std::swap(from, live_);
+  // Per-byte masks: the bits below d in every byte, and those at or above it.
+  auto low = [](int d) { return (0x0101010101010101ull * ((1u << d) - 1u)); };
+  auto grow = [&](const std::vector<std::uint8_t>& in, std::vector<std::uint8_t>& out, int axis) {
 #pragma omp parallel for schedule(static)
     for (long s = 0; s < n; ++s) {
-      const std::int32_t below = neighbour(s, axis, -1), above = neighbour(s, axis, 1);
-      for (int row = 0; row < kBlockRows; ++row) {
-        const int y = row & (kBlock - 1), z = row / kBlock;
-        const int c = axis == 1 ? y : z;
-        std::uint32_t grown = 0;
-        for (int t = c - r; t <= c + r; ++t) {
-          const int place = (t + 2 * kBlock) % kBlock;  // t within [−kBlock, 2·kBlock)
-          const std::int32_t b = t < 0 ? below : t >= kBlock ? above : std::int32_t(s);
-          grown |= row_of(b, axis == 1 ? z * kBlock + place : place * kBlock + y);
+      const Words below = words(in, s, axis, -1), self = words(in, s, axis, 0), above = words(in, s, axis, 1);
+      Words grown = self;
+      for (int z = 0; z < kBlock; ++z)
+        for (int t = 1; t <= r; ++t) {
+          if (axis == 0) {
+            // Bit x takes bit x − t (from the block below past the byte's start) and x + t.
+            const std::uint64_t hi = ~low(t), keep = low(kBlock - t);
+            grown[std::size_t(z)] |= ((self[std::size_t(z)] << t) & hi) | ((below[std::size_t(z)] >> (kBlock - t)) & ~hi) |
+                                     ((self[std::size_t(z)] >> t) & keep) | ((above[std::size_t(z)] << (kBlock - t)) & ~keep);
+          } else if (axis == 1) {
+            // Byte y takes bytes y − t and y + t.
+            const int bitsh = 8 * t;
+            grown[std::size_t(z)] |= t == kBlock ? below[std::size_t(z)] | above[std::size_t(z)]
+                                                 : (self[std::size_t(z)] << bitsh) | (below[std::size_t(z)] >> (64 - bitsh)) |
+                                                       (self[std::size_t(z)] >> bitsh) | (above[std::size_t(z)] << (64 - bitsh));
+          } else {
+            // Word z takes words z − t and z + t.
+            grown[std::size_t(z)] |= (z - t < 0 ? below[std::size_t(z - t + kBlock)] : self[std::size_t(z - t)]) |
+                                     (z + t >= kBlock ? above[std::size_t(z + t - kBlock)] : self[std::size_t(z + t)]);
+          }
         }
-        live_[std::size_t(s) * kBlockRows + std::size_t(row)] = std::uint8_t(grown);
-      }
+      std::memcpy(&out[std::size_t(s) * kBlockRows], grown.data(), sizeof grown);
     }
-  }
+  };
+  grow(from, live_, 0);
+  grow(live_, from, 1);
+  grow(from, live_, 2);
 }
 
 void LevelSet::clamp_to_band() {
@@ -802,7 +831,8 @@ void LevelSet::reinit_iterations(int iterations, Progress* progress, bool subcel
   });
   for (int it = 0; it < iterations; ++it) {
     if (progress && it % 4 == 0) progress->check();
-    stencil_step([&](int, int, int, float c, std::size_t slot, const Stencil<1>& st) { return reinit_update(slot, c, st); }, reinit_mask_);
+    stencil_step([&](int, int, int, float c, std::size_t slot, const Stencil<1>& st) { return reinit_update(slot, c, st); }, reinit_mask_,
+                 it > 0);
   }
 }
 
@@ -831,15 +861,16 @@ LevelSet::StepReport LevelSet::reinitialize(int iterations, Progress& progress) 
 
 namespace {
 // Runs `steps` steps of `one`, rebuilding the band whenever the front may have moved
-// `budget`, and after the last step (once: not again right after a rebuild). `one` returns
-// how far the front moved at most; `rebuild(last)` is told whether more steps follow.
+// `budget`, and after the last step (once: not again right after a rebuild). `one(synced)`
+// returns how far the front moved at most; `synced`: the step before was one of these, with
+// no rebuild since (see stencil_step). `rebuild(last)` is told whether more steps follow.
 template <class Step, class Rebuild>
 void run_steps(int steps, double budget, const char* stage, Progress& progress, Step&& one, Rebuild&& rebuild) {
   double moved = 0;
   bool pending = false;  // steps since the last rebuild
   for (int s = 0; s < steps; ++s) {
     progress.update(stage, double(s) / steps);
-    moved += one();
+    moved += one(pending);
     pending = true;
     if (moved >= budget) {
       rebuild(s + 1 == steps);
@@ -859,13 +890,16 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
   const double dt = std::abs(distance) / steps;  // speed 1: CFL dt ≤ 0.45 h
   const double budget = motion_budget(true);
   mark_live(budget);
-  run_steps(steps, budget, outward ? "dilate" : "erode", progress, [&] {
+  run_steps(steps, budget, outward ? "dilate" : "erode", progress, [&](bool synced) {
     const double moved = stencil_step([&](int, int, int, float phi, std::size_t, const Stencil<1>& st) {
+      // Behind the front at the band's edge value: no neighbour is past it, so the upwind
+      // gradient is 0 and the sample stays.
+      if (outward ? phi <= -background_ : phi >= background_) return double(phi);
       const double c = phi;
       double a[3], b[3];
       one_sided(st, c, a, b);
       return outward ? c - dt * godunov(a, b, true) / h : c + dt * godunov(a, b, false) / h;
-    }, live_);
+    }, live_, synced);
     return moved;
   }, [&](bool last) { rebuild_band(progress, last ? settled() : budget); });
   return {dt, steps};
@@ -880,7 +914,7 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
   SampleCache target_at(target, grid_, nb_);
   const double budget = motion_budget(true);
   mark_live(budget);
-  run_steps(steps, budget, "morph", progress, [&] {
+  run_steps(steps, budget, "morph", progress, [&](bool synced) {
     const double moved = stencil_step([&](int i, int j, int k, float phi, std::size_t, const Stencil<1>& st) {
       const double f = -std::clamp(target_at(i, j, k) / ramp, -1.0, 1.0);
       if (f == 0) return double(phi);
@@ -888,7 +922,7 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
       double a[3], b[3];
       one_sided(st, c, a, b);
       return c - dt * f * godunov(a, b, f > 0) / h;
-    }, live_);
+    }, live_, synced);
     return moved;
   }, [&](bool last) { rebuild_band(progress, last ? settled() : budget); });
   return {dt, steps};
@@ -905,7 +939,7 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
   }
   const double budget = motion_budget(true);
   mark_live(budget);
-  run_steps(steps, budget, "smooth", progress, [&] {
+  run_steps(steps, budget, "smooth", progress, [&](bool synced) {
     const double moved = stencil_step([&](int, int, int, float phi, std::size_t, const Stencil<1>& st) {
       const double c = phi;
       const double xm = st.at<-1, 0, 0>(), xp = st.at<1, 0, 0>(), ym = st.at<0, -1, 0>(), yp = st.at<0, 1, 0>();
@@ -921,7 +955,7 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
       const double num = pxx * (py * py + pz * pz) + pyy * (px * px + pz * pz) + pzz * (px * px + py * py) -
                          2 * (px * py * pxy + px * pz * pxz + py * pz * pyz);
       return c + dt * num / g2;
-    }, live_);
+    }, live_, synced);
     return moved;
   }, [&](bool last) { rebuild_band(progress, last ? settled() : budget); });
   return {dt, steps};
@@ -943,7 +977,7 @@ LevelSet::StepReport LevelSet::advect(const std::function<Vec3d(const Vec3d&)>& 
   }
   const int steps = int(std::ceil(time * fastest / h));
   const double dt = time / steps;
-  run_steps(steps, motion_budget(), "advect", progress, [&] { return advect_once(velocity, dt); },
+  run_steps(steps, motion_budget(), "advect", progress, [&](bool) { return advect_once(velocity, dt); },
             [&](bool last) { rebuild_band(progress, last ? settled() : motion_budget()); });
   return {dt, steps};
 }

@@ -198,8 +198,9 @@ class LevelSet {
   //! The same for a scheme that reads the sample's neighbours out to one sample (offset,
   //! morph, curvature flow, reinitialisation): `update(i, j, k, φ, slot, stencil)`. Such a
   //! scheme moves values only near the front, so samples outside `mask` (live_, or a
-  //! narrower one) are left as they are.
-  template <class F> double stencil_step(F&& update, const std::vector<std::uint8_t>& mask);
+  //! narrower one) are left as they are. `synced`: the spare buffer holds them already, as
+  //! after a step over the same mask with nothing else changing φ since; they are not copied.
+  template <class F> double stencil_step(F&& update, const std::vector<std::uint8_t>& mask, bool synced = false);
   //! live_: the samples within a voxel more than `motion` (a motion budget, model units; 0:
   //! the band) per axis of one whose |φ| is below the band's edge value. Between two band
   //! rebuilds the front moves less than that, so under a local scheme the others keep the
