@@ -162,6 +162,8 @@ LevelSet::LevelSet(const implicit::Grid& grid, int band) : grid_(grid), band_(ba
   table_.assign(std::size_t(nb_[0]) * nb_[1] * nb_[2], -1);
   sign_.assign(table_.size(), 1);
   background_ = band_ ? float(band_ * grid_.spacing) : 1e30f;
+  edge_blocks_.assign(2 * kBlockVoxels, background_);
+  std::fill_n(edge_blocks_.begin(), kBlockVoxels, -background_);
   if (dense()) {
     // Every block active, all outside until set.
     blocks_.reserve(table_.size());
@@ -262,8 +264,20 @@ void LevelSet::for_each_active(F&& f) const {
 }
 
 template <int H>
-void LevelSet::gather(std::size_t s, float* out) const {
+void LevelSet::gather(std::size_t s, float* out, const std::vector<std::uint8_t>& mask) const {
   constexpr int W = Stencil<H>::kWidth;
+  // Only the rows the mask's samples reach: its rows' span along y and z, H more each side.
+  int y0 = 0, y1 = W - 1, z0 = 0, z1 = W - 1;
+  if (!mask.empty()) {
+    std::uint64_t layer[kBlock], rows = 0;
+    std::memcpy(layer, &mask[s * kBlockRows], sizeof layer);
+    for (int z = kBlock - 1; z >= 0; --z)
+      if (layer[z]) z0 = z, rows |= layer[z];
+    for (int z = 0; z < kBlock; ++z)
+      if (layer[z]) z1 = z + 2 * H;
+    if (rows == 0) return;
+    y0 = std::countr_zero(rows) / kBlock, y1 = (63 - std::countl_zero(rows)) / kBlock + 2 * H;
+  }
   const auto [bi, bj, bk] = blocks_[s];
   const int nx = grid_.samples[0], ny = grid_.samples[1], nz = grid_.samples[2];
   const int i0 = bi * kBlock, j0 = bj * kBlock - H, k0 = bk * kBlock - H;
@@ -272,21 +286,24 @@ void LevelSet::gather(std::size_t s, float* out) const {
   // before it, its own and the one after. They change only where the row's (clamped) j or k
   // enters another block: looked up then, at most nine times.
   const int left = std::clamp(i0 - H, 0, nx - 1) >> 3, right = std::min(i0 + kBlock, nx - 1) >> 3;
-  struct Source {
-    const float* data;  // the block's values, or null: inactive, all `fill`
-    float fill;
-    float operator[](int local) const { return data ? data[local] : fill; }
-  };
-  auto source = [&](int bx, int by, int bz) {
+  // An inactive block reads as a block of its side's edge value.
+  auto source = [&](int bx, int by, int bz) -> const float* {
     const std::size_t b = block_index(bx, by, bz);
     const std::int32_t slot = table_[b];
-    return slot < 0 ? Source{nullptr, sign_[b] * background_} : Source{&data_[std::size_t(slot) * kBlockVoxels], 0.0f};
+    return slot >= 0 ? &data_[std::size_t(slot) * kBlockVoxels] : &edge_blocks_[sign_[b] > 0 ? kBlockVoxels : 0];
   };
+  // Where each column of a row is read, clamped at the grid's walls.
+  int centre[kBlock], before[H], after[H];
+  for (int x = 0; x < kBlock; ++x) centre[x] = std::min(i0 + x, nx - 1) & 7;
+  for (int x = 0; x < H; ++x) {
+    before[x] = std::clamp(i0 - H + x, 0, nx - 1) & 7;
+    after[x] = std::min(i0 + kBlock + x, nx - 1) & 7;
+  }
   int jb = -1, kb = -1;
-  Source l{}, c{}, r{};
-  for (int z = 0; z < W; ++z) {
+  const float *l = nullptr, *c = nullptr, *r = nullptr;
+  for (int z = z0; z <= z1; ++z) {
     const int k = std::clamp(k0 + z, 0, nz - 1);
-    for (int y = 0; y < W; ++y) {
+    for (int y = y0; y <= y1; ++y) {
       const int j = std::clamp(j0 + y, 0, ny - 1);
       if ((j >> 3) != jb || (k >> 3) != kb) {
         jb = j >> 3, kb = k >> 3;
@@ -294,13 +311,13 @@ void LevelSet::gather(std::size_t s, float* out) const {
       }
       const int at = local_index(0, j, k);
       float* row = out + (z * W + y) * W;
-      if (whole && c.data)
-        for (int x = 0; x < kBlock; ++x) row[H + x] = c.data[at + x];
+      if (whole)
+        for (int x = 0; x < kBlock; ++x) row[H + x] = c[at + x];
       else
-        for (int x = 0; x < kBlock; ++x) row[H + x] = c[at + (std::min(i0 + x, nx - 1) & 7)];
+        for (int x = 0; x < kBlock; ++x) row[H + x] = c[at + centre[x]];
       for (int x = 0; x < H; ++x) {
-        row[x] = l[at + (std::clamp(i0 - H + x, 0, nx - 1) & 7)];
-        row[H + kBlock + x] = r[at + (std::min(i0 + kBlock + x, nx - 1) & 7)];
+        row[x] = l[at + before[x]];
+        row[H + kBlock + x] = r[at + after[x]];
       }
     }
   }
@@ -319,7 +336,7 @@ void LevelSet::for_each_live(F&& f) const {
   for (long s = 0; s < n; ++s) {
     if (idle(live_, std::size_t(s))) continue;
     float pad[Stencil<H>::kVolume];
-    gather<H>(std::size_t(s), pad);
+    gather<H>(std::size_t(s), pad, live_);
     const auto [bi, bj, bk] = blocks_[std::size_t(s)];
     for (int row = 0; row < kBlockRows; ++row) {
       const std::size_t first = std::size_t(s) * kBlockVoxels + std::size_t(row) * kBlock;
@@ -375,29 +392,30 @@ double LevelSet::stencil_step(F&& update, const std::vector<std::uint8_t>& mask,
       continue;
     }
     float pad[Stencil<1>::kVolume];
-    gather<1>(std::size_t(s), pad);
+    gather<1>(std::size_t(s), pad, mask);
     const auto [bi, bj, bk] = blocks_[std::size_t(s)];
+    float* out = spare_.data();
     for (int row = 0; row < kBlockRows; ++row) {
       const std::size_t first = base + std::size_t(row) * kBlock;
       const unsigned bits = row_bits(mask, first);
-      if (bits != 0xffu && !synced) std::copy_n(&data_[first], kBlock, &spare_[first]);
+      if (bits != 0xffu && !synced) std::copy_n(&data_[first], kBlock, out + first);
       const int y = row & (kBlock - 1), z = row / kBlock;
       const float* centre = pad + ((z + 1) * W + y + 1) * W + 1;
       for (unsigned b = bits; b; b &= b - 1) {
         const int x = std::countr_zero(b);
         const std::size_t slot = first + std::size_t(x);
-        const float old = data_[slot];
+        const float old = centre[x];
         const Stencil<1> st{centre + x};
         // At the band's edge value with its six neighbours: the schemes' differences all
         // vanish (offset, morph, curvature flow) or push it past the edge (the
         // reinitialisation), so it stays. (Never in a dense grid: its bound is infinite.)
         if (std::abs(old) >= bound && st.at<-1, 0, 0>() == old && st.at<1, 0, 0>() == old && st.at<0, -1, 0>() == old &&
             st.at<0, 1, 0>() == old && st.at<0, 0, -1>() == old && st.at<0, 0, 1>() == old) {
-          spare_[slot] = old;
+          out[slot] = old;
           continue;
         }
         const float v = std::clamp(float(update(bi * kBlock + x, bj * kBlock + y, bk * kBlock + z, old, slot, st)), -bound, bound);
-        spare_[slot] = v;
+        out[slot] = v;
         if (std::abs(old) < close) most = std::max(most, std::abs(v - old));
       }
     }

@@ -171,7 +171,8 @@ class LevelSet {
   //! Block `s`'s samples and the H layers around it, (kBlock + 2H)³ values, x fastest, as
   //! at() gives them: from the neighbouring blocks, the band's edge value where those are
   //! inactive, clamped at the grid's walls.
-  template <int H> void gather(std::size_t s, float* out) const;
+  //! Only the rows that stencils at `mask`'s samples read are filled (all: an empty mask).
+  template <int H> void gather(std::size_t s, float* out, const std::vector<std::uint8_t>& mask) const;
   //! The backward (a) and forward (b) differences of φ along each axis at a sample whose
   //! value is c: the upwind schemes' stencil, undivided by h.
   template <int H>
@@ -243,6 +244,7 @@ class LevelSet {
   implicit::Grid grid_;
   int band_;
   float background_;
+  std::vector<float> edge_blocks_;  // a block of −background_, then one of +background_ (see gather)
   std::array<int, 3> nb_{};                    // blocks per axis
   std::vector<std::int32_t> table_;            // block → slot in blocks_, or −1
   std::vector<std::int8_t> sign_;              // inactive block: −1 inside, +1 outside
