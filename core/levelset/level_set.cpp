@@ -907,7 +907,23 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
   const int steps = int(std::ceil(std::abs(distance) / (0.45 * h)));
   const double dt = std::abs(distance) / steps;  // speed 1: CFL dt ≤ 0.45 h
   const double budget = motion_budget(true);
+  // The samples behind the front at the band's edge value stay there (see below): they
+  // leave live_, and blocks with nothing else go idle.
+  auto drop_behind = [&] {
+    if (live_.empty()) return;
+    const float edge = outward ? -background_ : background_;
+    const long n = long(blocks_.size());
+#pragma omp parallel for schedule(static)
+    for (long s = 0; s < n; ++s)
+      for (int row = 0; row < kBlockRows; ++row) {
+        const std::size_t first = std::size_t(s) * kBlockVoxels + std::size_t(row) * kBlock;
+        std::uint8_t& bits = live_[first / kBlock];
+        for (int x = 0; x < kBlock; ++x)
+          if (outward ? data_[first + std::size_t(x)] <= edge : data_[first + std::size_t(x)] >= edge) bits &= std::uint8_t(~(1u << x));
+      }
+  };
   mark_live(budget);
+  drop_behind();
   run_steps(steps, budget, outward ? "dilate" : "erode", progress, [&](bool synced) {
     const double moved = stencil_step([&](int, int, int, float phi, std::size_t, const Stencil<1>& st) {
       // Behind the front at the band's edge value: no neighbour is past it, so the upwind
@@ -919,7 +935,10 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
       return outward ? c - dt * godunov(a, b, true) / h : c + dt * godunov(a, b, false) / h;
     }, live_, synced);
     return moved;
-  }, [&](bool last) { rebuild_band(progress, last ? settled() : budget); });
+  }, [&](bool last) {
+    rebuild_band(progress, last ? settled() : budget);
+    if (!last) drop_behind();
+  });
   return {dt, steps};
 }
 
