@@ -79,8 +79,8 @@ endif()
 # Order matters: Debian's libdraco.so exports its own, older copy of tinygltf. Linking
 # libtinygltf first puts it first in DT_NEEDED, so tinygltf's symbols bind to the library
 # whose struct layouts match <tiny_gltf.h> (the other order crashes in ~Model()).
-find_package(ZLIB REQUIRED)
-target_link_libraries(facet_io PUBLIC facet_core PRIVATE ${FACET_TINYGLTF} PkgConfig::DRACO nlohmann_json::nlohmann_json ZLIB::ZLIB)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)  # stb_image_write for PNG (libstb-dev)
+target_link_libraries(facet_io PUBLIC facet_core PRIVATE ${FACET_TINYGLTF} PkgConfig::DRACO nlohmann_json::nlohmann_json PkgConfig::STB)
 
 # jobs: the job registry, parameter schemas and the job types.
 add_library(facet_jobs STATIC

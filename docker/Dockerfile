@@ -7,7 +7,7 @@ RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       build-essential cmake ninja-build pkg-config \
       libeigen3-dev libdraco-dev libtinygltf-dev nlohmann-json3-dev \
-      libcpp-httplib-dev libssl-dev libsqlite3-dev libpq-dev zlib1g-dev \
+      libcpp-httplib-dev libssl-dev libsqlite3-dev libpq-dev libstb-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY CMakeLists.txt ./
@@ -21,7 +21,7 @@ RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DFACET_TESTS=OFF \
 FROM debian:bookworm-slim
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      libdraco7 libtinygltf2d libcpp-httplib0.11 libssl3 libsqlite3-0 libpq5 libgomp1 \
+      libdraco7 libtinygltf2d libcpp-httplib0.11 libssl3 libsqlite3-0 libpq5 libgomp1 libstb0 \
  && apt-get clean \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/* /var/cache/debconf/*-old /var/log/apt /var/log/dpkg.log \
  && useradd --system --uid 10001 --home-dir /data --shell /usr/sbin/nologin facet \

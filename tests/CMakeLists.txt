@@ -18,6 +18,7 @@ endfunction()
 # The I/O and mesh suites also run under ASan+UBSan (scripts/test builds build-asan).
 facet_test(mesh_tests core/mesh/halfedge_mesh_test.cpp core/mesh/mesh_ops_test.cpp)
 facet_test(io_tests core/io/readers_test.cpp core/io/writers_test.cpp core/io/bad_input_test.cpp)
+target_link_libraries(io_tests PRIVATE PkgConfig::STB)  # stb_image decodes the PNG written
 facet_test(analysis_tests core/analysis/analyze_test.cpp)
 facet_test(remesh_tests core/remesh/decimate_test.cpp core/remesh/subdivide_test.cpp)
 facet_test(curves_tests core/curves/curves_test.cpp)

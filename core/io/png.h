@@ -1,6 +1,6 @@
 #pragma once
-// PNG encoding (8-bit RGBA, no interlace), for images Facet makes, such as level-set slices.
-// zlib does the deflate and the CRCs; the chunks are written here (PNG spec, ISO 15948).
+// PNG encoding (8-bit RGBA), for images Facet makes, such as level-set slices: stb_image_write
+// (Debian's libstb) does the work.
 
 #include <cstdint>
 #include <string>

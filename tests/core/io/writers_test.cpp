@@ -4,9 +4,11 @@
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <stb_image.h>
 
 #include "core/analysis/analyze.h"
 #include "core/io/mesh_io.h"
+#include "core/io/png.h"
 #include "core/mesh/mesh_ops.h"
 #include "tests/test_meshes.h"
 
@@ -192,6 +194,29 @@ TEST(Writers, AtomicWriteLeavesNoPartialFile) {
   EXPECT_THROW(io::write_mesh_file(empty, path), InvalidInput);
   EXPECT_FALSE(std::ifstream(path).good());
   EXPECT_THROW(io::write_mesh_file(testing::tetrahedron(), output_path("x.unknown")), InvalidInput);
+}
+
+TEST(Writers, PngRoundTripsItsPixels) {
+  // An image with every channel varying (alpha too), decoded again by stb_image.
+  const int w = 37, h = 11;
+  std::vector<std::uint8_t> rgba(std::size_t(w) * h * 4);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      std::uint8_t* p = &rgba[(std::size_t(y) * w + x) * 4];
+      p[0] = std::uint8_t(7 * x), p[1] = std::uint8_t(23 * y), p[2] = std::uint8_t(x * y), p[3] = std::uint8_t(255 - 3 * x - y);
+    }
+  const std::string png = io::encode_png(rgba, w, h);
+  ASSERT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  int dw = 0, dh = 0, channels = 0;
+  stbi_uc* back = stbi_load_from_memory(reinterpret_cast<const stbi_uc*>(png.data()), int(png.size()), &dw, &dh, &channels, 4);
+  ASSERT_NE(back, nullptr) << stbi_failure_reason();
+  EXPECT_EQ(dw, w);
+  EXPECT_EQ(dh, h);
+  EXPECT_EQ(channels, 4);
+  EXPECT_EQ(std::memcmp(back, rgba.data(), rgba.size()), 0);
+  stbi_image_free(back);
+  EXPECT_THROW(io::encode_png(rgba, w + 1, h), std::invalid_argument);
+  EXPECT_THROW(io::encode_png({}, 0, 0), std::invalid_argument);
 }
 
 }  // namespace
