@@ -133,6 +133,9 @@ double SurfaceDistance::distance(const Vec3d& p) const {
 // ---------------------------------------------------------------- winding numbers
 
 namespace {
+// |p − box|², 0 inside it.
+double squared_distance_to_box(const Vec3d& p, const Vec3d& lo, const Vec3d& hi) { return (p - p.cwiseMax(lo).cwiseMin(hi)).squaredNorm(); }
+
 // Half the solid angle of triangle (a, b, c) seen from the origin is the argument of
 // div + i·det (Van Oosterom and Strackee). A sum of them is the argument of the product of
 // those numbers plus 2π for each time the product's angle passes π: one atan2 for a whole
@@ -254,7 +257,7 @@ double WindingNumber::operator()(const Vec3d& p) const {
 double WindingNumber::distance(const Vec3d& p, double limit) const {
   double best2 = limit * limit;
   if (nodes_.empty()) return limit;
-  auto box_distance2 = [&p](const Node& n) { return (p - p.cwiseMax(n.lo).cwiseMin(n.hi)).squaredNorm(); };
+  auto box_distance2 = [&p](const Node& n) { return squared_distance_to_box(p, n.lo, n.hi); };
   // Depth first, the nearer child first, pruning boxes farther than the best so far.
   std::pair<std::uint32_t, double> stack[128];
   int top = 0;
@@ -307,7 +310,7 @@ double WindingNumber::distance(const Vec3d& p, double limit, const std::vector<s
   std::size_t best = first;
   auto visit = [&](std::size_t k) {
     const Node& n = nodes_[leaves[k]];
-    if ((p - p.cwiseMax(n.lo).cwiseMin(n.hi)).squaredNorm() >= best2) return;
+    if (squared_distance_to_box(p, n.lo, n.hi) >= best2) return;
     for (std::uint32_t t = n.begin; t < n.end; ++t) {
       const double d2 = (closest_point_on_triangle(p, tris_[t][0], tris_[t][1], tris_[t][2]) - p).squaredNorm();
       if (d2 < best2) best2 = d2, best = k;

@@ -463,7 +463,7 @@ void LevelSet::mark_live(double motion) {
     if (b >= 0) std::memcpy(w.data(), &mask[std::size_t(b) * kBlockRows], sizeof w);
     return w;
   };
-  // Per-byte masks: the bits below d in every byte, and those at or above it.
+  // The bits below d in every byte (its complement: those at or above d).
   auto low = [](int d) { return (0x0101010101010101ull * ((1u << d) - 1u)); };
   auto grow = [&](const std::vector<std::uint8_t>& in, std::vector<std::uint8_t>& out, int axis) {
 #pragma omp parallel for schedule(static)
@@ -900,13 +900,24 @@ void run_steps(int steps, double budget, const char* stage, Progress& progress, 
 }
 }  // namespace
 
+template <class F, class Trim>
+void LevelSet::move_front(int steps, const char* stage, Progress& progress, F&& update, Trim&& trim) {
+  const double budget = motion_budget(true);
+  mark_live(budget);
+  trim();
+  run_steps(steps, budget, stage, progress, [&](bool synced) { return stencil_step(update, live_, synced); },
+            [&](bool last) {
+              rebuild_band(progress, last ? settled() : budget);
+              if (!last) trim();
+            });
+}
+
 LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
   const double h = grid_.spacing;
   if (distance == 0) return {};
   const bool outward = distance > 0;
   const int steps = int(std::ceil(std::abs(distance) / (0.45 * h)));
   const double dt = std::abs(distance) / steps;  // speed 1: CFL dt ≤ 0.45 h
-  const double budget = motion_budget(true);
   // The samples behind the front at the band's edge value stay there (see below): they
   // leave live_, and blocks with nothing else go idle.
   auto drop_behind = [&] {
@@ -922,23 +933,15 @@ LevelSet::StepReport LevelSet::offset(double distance, Progress& progress) {
           if (outward ? data_[first + std::size_t(x)] <= edge : data_[first + std::size_t(x)] >= edge) bits &= std::uint8_t(~(1u << x));
       }
   };
-  mark_live(budget);
-  drop_behind();
-  run_steps(steps, budget, outward ? "dilate" : "erode", progress, [&](bool synced) {
-    const double moved = stencil_step([&](int, int, int, float phi, std::size_t, const Stencil<1>& st) {
-      // Behind the front at the band's edge value: no neighbour is past it, so the upwind
-      // gradient is 0 and the sample stays.
-      if (outward ? phi <= -background_ : phi >= background_) return double(phi);
-      const double c = phi;
-      double a[3], b[3];
-      one_sided(st, c, a, b);
-      return outward ? c - dt * godunov(a, b, true) / h : c + dt * godunov(a, b, false) / h;
-    }, live_, synced);
-    return moved;
-  }, [&](bool last) {
-    rebuild_band(progress, last ? settled() : budget);
-    if (!last) drop_behind();
-  });
+  move_front(steps, outward ? "dilate" : "erode", progress, [&](int, int, int, float phi, std::size_t, const Stencil<1>& st) {
+    // Behind the front at the band's edge value: no neighbour is past it, so the upwind
+    // gradient is 0 and the sample stays.
+    if (outward ? phi <= -background_ : phi >= background_) return double(phi);
+    const double c = phi;
+    double a[3], b[3];
+    one_sided(st, c, a, b);
+    return outward ? c - dt * godunov(a, b, true) / h : c + dt * godunov(a, b, false) / h;
+  }, drop_behind);
   return {dt, steps};
 }
 
@@ -949,19 +952,14 @@ LevelSet::StepReport LevelSet::morph(const implicit::Node& target, double time, 
   const int steps = int(std::ceil(time / (0.45 * h)));
   const double dt = time / steps;
   SampleCache target_at(target, grid_, nb_);
-  const double budget = motion_budget(true);
-  mark_live(budget);
-  run_steps(steps, budget, "morph", progress, [&](bool synced) {
-    const double moved = stencil_step([&](int i, int j, int k, float phi, std::size_t, const Stencil<1>& st) {
-      const double f = -std::clamp(target_at(i, j, k) / ramp, -1.0, 1.0);
-      if (f == 0) return double(phi);
-      const double c = phi;
-      double a[3], b[3];
-      one_sided(st, c, a, b);
-      return c - dt * f * godunov(a, b, f > 0) / h;
-    }, live_, synced);
-    return moved;
-  }, [&](bool last) { rebuild_band(progress, last ? settled() : budget); });
+  move_front(steps, "morph", progress, [&](int i, int j, int k, float phi, std::size_t, const Stencil<1>& st) {
+    const double f = -std::clamp(target_at(i, j, k) / ramp, -1.0, 1.0);
+    if (f == 0) return double(phi);
+    const double c = phi;
+    double a[3], b[3];
+    one_sided(st, c, a, b);
+    return c - dt * f * godunov(a, b, f > 0) / h;
+  }, [] {});
   return {dt, steps};
 }
 
@@ -974,27 +972,22 @@ LevelSet::StepReport LevelSet::mean_curvature_flow(int steps, double time, Progr
     steps = int(std::ceil(time / max_dt));
     dt = time / steps;
   }
-  const double budget = motion_budget(true);
-  mark_live(budget);
-  run_steps(steps, budget, "smooth", progress, [&](bool synced) {
-    const double moved = stencil_step([&](int, int, int, float phi, std::size_t, const Stencil<1>& st) {
-      const double c = phi;
-      const double xm = st.at<-1, 0, 0>(), xp = st.at<1, 0, 0>(), ym = st.at<0, -1, 0>(), yp = st.at<0, 1, 0>();
-      const double zm = st.at<0, 0, -1>(), zp = st.at<0, 0, 1>();
-      const double px = (xp - xm) / (2 * h), py = (yp - ym) / (2 * h), pz = (zp - zm) / (2 * h);
-      const double pxx = (xp - 2 * c + xm) / (h * h), pyy = (yp - 2 * c + ym) / (h * h), pzz = (zp - 2 * c + zm) / (h * h);
-      const double pxy = (st.at<1, 1, 0>() - st.at<1, -1, 0>() - st.at<-1, 1, 0>() + st.at<-1, -1, 0>()) / (4 * h * h);
-      const double pxz = (st.at<1, 0, 1>() - st.at<1, 0, -1>() - st.at<-1, 0, 1>() + st.at<-1, 0, -1>()) / (4 * h * h);
-      const double pyz = (st.at<0, 1, 1>() - st.at<0, 1, -1>() - st.at<0, -1, 1>() + st.at<0, -1, -1>()) / (4 * h * h);
-      const double g2 = px * px + py * py + pz * pz;
-      if (g2 < 1e-12) return c;
-      // κ|∇φ| with κ = ∇·(∇φ/|∇φ|), the sum of the principal curvatures.
-      const double num = pxx * (py * py + pz * pz) + pyy * (px * px + pz * pz) + pzz * (px * px + py * py) -
-                         2 * (px * py * pxy + px * pz * pxz + py * pz * pyz);
-      return c + dt * num / g2;
-    }, live_, synced);
-    return moved;
-  }, [&](bool last) { rebuild_band(progress, last ? settled() : budget); });
+  move_front(steps, "smooth", progress, [&](int, int, int, float phi, std::size_t, const Stencil<1>& st) {
+    const double c = phi;
+    const double xm = st.at<-1, 0, 0>(), xp = st.at<1, 0, 0>(), ym = st.at<0, -1, 0>(), yp = st.at<0, 1, 0>();
+    const double zm = st.at<0, 0, -1>(), zp = st.at<0, 0, 1>();
+    const double px = (xp - xm) / (2 * h), py = (yp - ym) / (2 * h), pz = (zp - zm) / (2 * h);
+    const double pxx = (xp - 2 * c + xm) / (h * h), pyy = (yp - 2 * c + ym) / (h * h), pzz = (zp - 2 * c + zm) / (h * h);
+    const double pxy = (st.at<1, 1, 0>() - st.at<1, -1, 0>() - st.at<-1, 1, 0>() + st.at<-1, -1, 0>()) / (4 * h * h);
+    const double pxz = (st.at<1, 0, 1>() - st.at<1, 0, -1>() - st.at<-1, 0, 1>() + st.at<-1, 0, -1>()) / (4 * h * h);
+    const double pyz = (st.at<0, 1, 1>() - st.at<0, 1, -1>() - st.at<0, -1, 1>() + st.at<0, -1, -1>()) / (4 * h * h);
+    const double g2 = px * px + py * py + pz * pz;
+    if (g2 < 1e-12) return c;
+    // κ|∇φ| with κ = ∇·(∇φ/|∇φ|), the sum of the principal curvatures.
+    const double num = pxx * (py * py + pz * pz) + pyy * (px * px + pz * pz) + pzz * (px * px + py * py) -
+                       2 * (px * py * pxy + px * pz * pxz + py * pz * pyz);
+    return c + dt * num / g2;
+  }, [] {});
   return {dt, steps};
 }
 

@@ -202,6 +202,12 @@ class LevelSet {
   //! narrower one) are left as they are. `synced`: the spare buffer holds them already, as
   //! after a step over the same mask with nothing else changing φ since; they are not copied.
   template <class F> double stencil_step(F&& update, const std::vector<std::uint8_t>& mask, bool synced = false);
+  //! A local motion (offset, morph, curvature flow): live_ marked for the band's motion
+  //! budget, `steps` stencil steps of `update` over it, and the band rebuilt whenever the front
+  //! may have moved that far and after the last step. `trim()` runs after each marking for
+  //! steps that follow (an offset drops the samples that cannot move).
+  template <class F, class Trim>
+  void move_front(int steps, const char* stage, Progress& progress, F&& update, Trim&& trim);
   //! live_: the samples within a voxel more than `motion` (a motion budget, model units; 0:
   //! the band) per axis of one whose |φ| is below the band's edge value. Between two band
   //! rebuilds the front moves less than that, so under a local scheme the others keep the
