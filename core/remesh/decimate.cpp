@@ -99,33 +99,14 @@ class Decimator {
     Mesh triangulated;  // only where the input has polygons, and only here
     if (!input.is_triangle_mesh()) triangulated = triangulate(input);
     const Mesh& tri = input.is_triangle_mesh() ? input : triangulated;
-    RepairReport repair;
-    const HalfedgeMesh hm = HalfedgeMesh::build(tri, &repair);
-    const std::size_t V = hm.num_vertices(), F = hm.num_faces();
-    P_.resize(V);
-    for (Index v = 0; v < V; ++v) P_[v] = hm.position(v).cast<double>();
-    tri_.resize(F);
-    alive_.assign(F, 1);
-    alive_faces_ = F;
     has_tex_ = !tri.texcoords.empty();
     has_col_ = !tri.colors.empty();
-    if (has_tex_) tex_.resize(3 * F);
-    if (has_col_) col_.resize(3 * F);
     tex_values_ = tri.texcoords.values;
     col_values_ = tri.colors.values;
-    for (Index f = 0; f < F; ++f) {
-      const Index input_face = hm.face_origin(f);
-      for (int k = 0; k < 3; ++k) {
-        const Index h = hm.face_halfedge(f) + k;
-        tri_[f][k] = hm.from(h);
-        const Index ic = tri.face_offsets[input_face] + k;
-        const Index iv = tri.corners[ic];
-        if (has_tex_) tex_[3 * f + k] = tri.texcoords.per_corner() ? tri.texcoords.indices[ic] : iv;
-        if (has_col_) col_[3 * f + k] = tri.colors.per_corner() ? tri.colors.indices[ic] : iv;
-      }
-    }
-    const std::vector<Index> to = reorder();
-    build_face_lists();
+    // The boundary: (u, v, w) for each face (u, v, w) whose edge u→v has no other face.
+    std::vector<std::array<Index, 3>> rim;
+    if (!load_manifold(tri, rim)) load_repaired(tri, rim);
+    const std::size_t V = P_.size();
     // Plane quadrics, and constraint planes along the boundary (through the edge,
     // perpendicular to its face).
     Q_.assign(V, Quadric{});
@@ -143,11 +124,10 @@ class Decimator {
       for (Index v : t) Q_[v] += q;
     }
     boundary_.assign(V, 0);
-    for (Index b = static_cast<Index>(hm.num_corners()); b < hm.num_halfedges(); ++b) {
-      const Index t = hm.twin(b), u = to[hm.from(t)], v = to[hm.to(t)];
+    for (const auto& [u, v, w] : rim) {
       boundary_[u] = boundary_[v] = 1;
       Vec3d n;
-      if (!unit_normal(u, v, to[hm.to(hm.next(t))], n)) continue;
+      if (!unit_normal(u, v, w, n)) continue;
       Vec3d m = (P_[v] - P_[u]).cross(n);
       if (!(m.norm() > 0)) continue;
       m.normalize();
@@ -159,7 +139,7 @@ class Decimator {
     seam_.assign(V, 0);
     ref_tex_.assign(V, kInvalidIndex);
     ref_col_.assign(V, kInvalidIndex);
-    for (Index f = 0; f < F; ++f)
+    for (Index f = 0; f < tri_.size(); ++f)
       for (int k = 0; k < 3; ++k) {
         const Index v = tri_[f][k];
         if (has_tex_) {
@@ -175,16 +155,19 @@ class Decimator {
     for (Index v = 0; v < V; ++v) locked_[v] = seam_[v] || (opt_.preserve_boundary && boundary_[v]);
     busy_.assign(V, 0);
     changed_.assign(V, 0);
+    slot_.assign(V, 0);
+    mark_.assign(V, 0);
     if (opt_.cost == CollapseCost::View) {
       // Normalisers of the view heuristic, from the input.
       for (Index v = 0; v < V; ++v) {
+        if (vface_count_[v] == 0) continue;  // in no face
         max_eye_ = std::max(max_eye_, (P_[v] - opt_.eye).norm());
         max_len_ = std::max(max_len_, mean_edge(v));
       }
       if (!(max_eye_ > 0)) max_eye_ = 1;
       if (!(max_len_ > 0)) max_len_ = 1;
     }
-    order_.reserve(hm.num_edges());
+    order_.reserve(3 * tri_.size() / 2 + rim.size() / 2);
     for (Index v = 0; v < V; ++v) {
       neighbours(v);
       for (const Neighbour& n : nb_)
@@ -263,6 +246,96 @@ class Decimator {
  private:
   std::span<const Index> faces(Index v) const { return {vface_.data() + vface_start_[v], vface_count_[v]}; }
 
+  // Takes the input as it is where it is a manifold without degenerate faces, as most are;
+  // fills P_, tri_, the corners' attributes, the face lists and `rim`. Otherwise returns false.
+  bool load_manifold(const Mesh& tri, std::vector<std::array<Index, 3>>& rim) {
+    const std::size_t F = tri.num_faces();
+    tri_.resize(F);
+    for (Index f = 0; f < F; ++f) {
+      const Index* c = tri.corners.data() + 3 * f;
+      if (c[0] == c[1] || c[1] == c[2] || c[2] == c[0]) return false;
+      tri_[f] = {c[0], c[1], c[2]};
+    }
+    P_.resize(tri.num_vertices());
+    for (Index v = 0; v < P_.size(); ++v) P_[v] = tri.positions[v].cast<double>();
+    if (has_tex_) tex_ = tri.texcoords.per_corner() ? tri.texcoords.indices : tri.corners;
+    if (has_col_) col_ = tri.colors.per_corner() ? tri.colors.indices : tri.corners;
+    alive_.assign(F, 1);
+    alive_faces_ = F;
+    reorder();
+    build_face_lists();
+    // Around each vertex: every edge out of it in one face, into it in at most one, and the
+    // faces one fan (a walk across the edges meets them all).
+    struct Wedge {
+      Index next, prev;
+    };
+    std::vector<Wedge> fan;
+    for (Index v = 0; v < P_.size(); ++v) {
+      fan.clear();
+      for (Index f : faces(v)) {
+        const auto& t = tri_[f];
+        const int at = t[0] == v ? 0 : t[1] == v ? 1 : 2;
+        fan.push_back({t[(at + 1) % 3], t[(at + 2) % 3]});
+      }
+      std::size_t start = 0, open = 0;
+      for (std::size_t i = 0; i < fan.size(); ++i) {
+        int same = 0, back = 0, in = 0;
+        for (const Wedge& w : fan) {
+          same += w.next == fan[i].next;
+          back += w.prev == fan[i].next;
+          in += w.next == fan[i].prev;
+        }
+        if (same > 1 || back > 1) return false;
+        if (back == 0) rim.push_back({v, fan[i].next, fan[i].prev});
+        if (in == 0) start = i, ++open;  // the first face of an open fan
+      }
+      if (open > 1) return false;
+      std::size_t seen = 1;
+      for (std::size_t i = start;;) {
+        std::size_t j = 0;
+        while (j < fan.size() && fan[j].prev != fan[i].next) ++j;
+        if (j == fan.size() || j == start) break;
+        i = j;
+        ++seen;
+      }
+      if (seen != fan.size() && !fan.empty()) return false;
+    }
+    return true;
+  }
+
+  // Any other input: through the half-edge mesh, which cuts non-manifold edges and vertices,
+  // and drops degenerate faces.
+  void load_repaired(const Mesh& tri, std::vector<std::array<Index, 3>>& rim) {
+    RepairReport repair;
+    const HalfedgeMesh hm = HalfedgeMesh::build(tri, &repair);
+    const std::size_t V = hm.num_vertices(), F = hm.num_faces();
+    P_.resize(V);
+    for (Index v = 0; v < V; ++v) P_[v] = hm.position(v).cast<double>();
+    tri_.resize(F);
+    alive_.assign(F, 1);
+    alive_faces_ = F;
+    tex_.resize(has_tex_ ? 3 * F : 0);
+    col_.resize(has_col_ ? 3 * F : 0);
+    for (Index f = 0; f < F; ++f) {
+      const Index input_face = hm.face_origin(f);
+      for (int k = 0; k < 3; ++k) {
+        const Index h = hm.face_halfedge(f) + k;
+        tri_[f][k] = hm.from(h);
+        const Index ic = tri.face_offsets[input_face] + k;
+        const Index iv = tri.corners[ic];
+        if (has_tex_) tex_[3 * f + k] = tri.texcoords.per_corner() ? tri.texcoords.indices[ic] : iv;
+        if (has_col_) col_[3 * f + k] = tri.colors.per_corner() ? tri.colors.indices[ic] : iv;
+      }
+    }
+    const std::vector<Index> to = reorder();
+    build_face_lists();
+    rim.clear();
+    for (Index b = static_cast<Index>(hm.num_corners()); b < hm.num_halfedges(); ++b) {
+      const Index t = hm.twin(b);
+      rim.push_back({to[hm.from(t)], to[hm.to(t)], to[hm.to(hm.next(t))]});
+    }
+  }
+
   // Vertex-to-face lists, each in face order, after the dead faces are dropped. A collapse
   // writes its kept vertex's new list at the end of the storage; this makes it compact again.
   void build_face_lists() {
@@ -295,15 +368,19 @@ class Decimator {
       for (Index v : tri_[f]) vface_[vface_start_[v] + vface_count_[v]++] = f;
   }
 
-  // nb_: the neighbours of v, each with the number of faces it shares with v.
+  // nb_: the neighbours of v, each with the number of faces it shares with v, in the order
+  // they are first met.
   void neighbours(Index v) {
     nb_.clear();
     for (Index f : faces(v))
       for (Index w : tri_[f]) {
         if (w == v) continue;
-        auto it = std::find_if(nb_.begin(), nb_.end(), [w](const Neighbour& n) { return n.v == w; });
-        if (it == nb_.end()) nb_.push_back({w, 1});
-        else ++it->shared;
+        Index& at = slot_[w];
+        if (at < nb_.size() && nb_[at].v == w) ++nb_[at].shared;
+        else {
+          at = static_cast<Index>(nb_.size());
+          nb_.push_back({w, 1});
+        }
       }
   }
 
@@ -439,38 +516,32 @@ class Decimator {
   static bool has(const std::array<Index, 3>& t, Index v) { return t[0] == v || t[1] == v || t[2] == v; }
 
   bool valid(Index gone, Index keep, const Vec3d& pos) {
-    // Faces on the edge, and the vertices opposite it.
-    opposite_.clear();
-    for (Index f : faces(gone))
-      if (has(tri_[f], keep))
-        for (Index w : tri_[f])
-          if (w != gone && w != keep) opposite_.push_back(w);
-    if (opposite_.empty() || opposite_.size() > 2) return false;
-    if (opposite_.size() == 2 && boundary_[gone] && boundary_[keep]) return false;  // would pinch
-    // Link condition: the common neighbours are exactly the opposite vertices.
-    ring_.clear();
-    for (Index f : faces(keep))
-      for (Index w : tri_[f])
-        if (w != keep && w != gone) ring_.push_back(w);
-    common_.clear();
-    for (Index f : faces(gone))
-      for (Index w : tri_[f]) {
-        if (w == gone || w == keep || std::find(ring_.begin(), ring_.end(), w) == ring_.end()) continue;
-        if (std::find(opposite_.begin(), opposite_.end(), w) == opposite_.end()) return false;
-        if (std::find(common_.begin(), common_.end(), w) == common_.end()) common_.push_back(w);
-      }
-    if (common_.size() != opposite_.size()) return false;
-    // With the vertices, the link condition asks the same of edges: a face (gone, o₁, o₂) and
-    // a face (keep, o₁, o₂) would become one face twice (a tetrahedron collapsing).
-    if (opposite_.size() == 2) {
-      const Index a = opposite_[0], b = opposite_[1];
-      auto spans = [&](Index v) {
-        for (Index f : faces(v))
-          if (has(tri_[f], a) && has(tri_[f], b)) return true;
-        return false;
-      };
-      if (spans(gone) && spans(keep)) return false;
+    // The faces on the edge and the vertices opposite it; keep's ring marked.
+    const std::uint32_t stamp = ++stamp_;
+    Index opp[2], n_opp = 0;
+    for (Index f : faces(keep)) {
+      const auto& t = tri_[f];
+      for (Index w : t) mark_[w] = stamp;
+      if (!has(t, gone)) continue;
+      if (n_opp == 2) return false;  // a third face on the edge
+      opp[n_opp++] = t[0] ^ t[1] ^ t[2] ^ gone ^ keep;
     }
+    if (n_opp == 0) return false;
+    if (n_opp == 2 && (opp[0] == opp[1] || (boundary_[gone] && boundary_[keep]))) return false;  // twice the same face / would pinch
+    // Link condition: the vertices next to both ends are exactly the opposite ones. With the
+    // vertices it asks the same of edges: a face (gone, o₁, o₂) and a face (keep, o₁, o₂)
+    // would become one face twice (a tetrahedron collapsing).
+    bool spans_gone = false;
+    for (Index f : faces(gone)) {
+      const auto& t = tri_[f];
+      if (has(t, keep)) continue;
+      for (Index w : t)
+        if (w != gone && mark_[w] == stamp && w != opp[0] && (n_opp == 1 || w != opp[1])) return false;
+      spans_gone = spans_gone || (n_opp == 2 && has(t, opp[0]) && has(t, opp[1]));
+    }
+    if (spans_gone)
+      for (Index f : faces(keep))
+        if (has(tri_[f], opp[0]) && has(tri_[f], opp[1])) return false;
     // Faces that move must not flip or degenerate.
     moved_.clear();
     for (Index moved : {gone, keep})
@@ -505,17 +576,11 @@ class Decimator {
         const bool share = f.a == g.a || f.a == g.b || f.b == g.a || f.b == g.b;
         if (share && folds(f.after, g.after, f.before, g.before)) return false;
       }
-      // The faces on the edge (a, b): in both vertices' lists, which are in face order.
-      const auto fa = faces(f.a), fb = faces(f.b);
-      for (auto i = fa.begin(), j = fb.begin(); i != fa.end() && j != fb.end();) {
-        if (*i != *j) {
-          ++(*i < *j ? i : j);
-          continue;
-        }
-        const Index g = *i;
-        ++i, ++j;
+      // The faces on the edge (a, b): a's faces that hold b.
+      for (Index g : faces(f.a)) {
         if (g == f.face) continue;
         const auto& u = tri_[g];
+        if (!has(u, f.b)) continue;
         const Vec3d n = (P_[u[1]] - P_[u[0]]).cross(P_[u[2]] - P_[u[0]]).normalized();
         if (folds(f.after, n, f.before, n)) return false;
       }
@@ -723,7 +788,9 @@ class Decimator {
     int shared;  // faces
   };
   std::vector<Neighbour> nb_;
-  std::vector<Index> opposite_, ring_, common_;
+  std::vector<Index> slot_;          // per vertex: its place in nb_ (when nb_ agrees)
+  std::vector<std::uint32_t> mark_;  // per vertex: the stamp of the last check that marked it
+  std::uint32_t stamp_ = 0;
   struct Moved {  // a face the collapse moves: its other vertices, unit normals after and before
     Index face, a, b;
     Vec3d after, before;
