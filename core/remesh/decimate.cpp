@@ -61,6 +61,14 @@ struct Quadric {
 struct Candidate {
   float key;
   Index u, v;
+  std::uint32_t born;  // the pass that planned it (0: before the first)
+};
+
+// A sorted run of candidates.
+struct Run {
+  std::vector<Candidate> c;  // by key
+  std::size_t head = 0;      // before it: gone
+  std::size_t stop = 0;      // how far the pass went
 };
 
 // Sorts by key(x), a 32-bit unsigned: a radix sort, three passes of 11 bits.
@@ -77,13 +85,14 @@ void radix_sort(std::vector<T>& c, std::vector<T>& scratch, Key key) {
   }
 }
 
-// Candidates by key: the float's bits made monotone.
+// Candidates by key (stable): the float's bits made monotone.
 void sort_by_key(std::vector<Candidate>& c, std::vector<Candidate>& scratch) {
-  radix_sort(c, scratch, [](const Candidate& x) {
+  auto bits = [](const Candidate& x) {
     std::uint32_t b;
     std::memcpy(&b, &x.key, sizeof b);
     return (b & 0x80000000u) ? ~b : (b | 0x80000000u);
-  });
+  };
+  radix_sort(c, scratch, bits);
 }
 
 // Collapses are made in passes over the candidates in cost order. A collapse locks the
@@ -160,21 +169,22 @@ class Decimator {
     if (opt_.cost == CollapseCost::View) {
       // Normalisers of the view heuristic, from the input.
       for (Index v = 0; v < V; ++v) {
-        if (vface_count_[v] == 0) continue;  // in no face
+        if (vf_[v].count == 0) continue;  // in no face
         max_eye_ = std::max(max_eye_, (P_[v] - opt_.eye).norm());
         max_len_ = std::max(max_len_, mean_edge(v));
       }
       if (!(max_eye_ > 0)) max_eye_ = 1;
       if (!(max_len_ > 0)) max_len_ = 1;
     }
-    order_.reserve(3 * tri_.size() / 2 + rim.size() / 2);
+    std::vector<Candidate>& order = runs_[0].c;
+    order.reserve(3 * tri_.size() / 2 + rim.size() / 2);
     for (Index v = 0; v < V; ++v) {
       neighbours(v);
       for (const Neighbour& n : nb_)
         if (n.v > v && n.shared <= 2)
-          if (auto c = candidate(v, n.v)) order_.push_back(*c);
+          if (auto c = candidate(v, n.v)) order.push_back(*c);
     }
-    sort_by_key(order_, spare_);
+    sort_by_key(order, spare_);
   }
 
   DecimateResult run(Progress& progress) {
@@ -187,13 +197,27 @@ class Decimator {
     const std::size_t planned = faces_in > target ? (faces_in - target) / 2 + 1 : 1;
     std::size_t collapses = 0, next_report = 0;
     double err_sum = 0, err_max = 0;
-    // One pass: the candidates in order up to `limit`; returns the collapses made.
-    auto pass = [&](float limit) {
-      std::size_t made = 0;
-      for (Candidate& c : order_) {
-        if (c.key > limit) break;
+    // One pass: the candidates in order, up to the one at `rank` among those still current
+    // (when `limited`); returns the collapses made, and whether the rank stopped it.
+    auto pass = [&](std::size_t rank, bool limited, bool& stopped) {
+      std::size_t made = 0, current = 0;
+      float limit = INFINITY;
+      stopped = false;
+      Run &A = runs_[0], &B = runs_[1];
+      std::size_t i = A.head, j = B.head;
+      for (;;) {
+        const bool from_a = i < A.c.size() && (j >= B.c.size() || A.c[i].key <= B.c[j].key);  // (the older first)
+        if (!from_a && j >= B.c.size()) break;
+        Candidate& c = from_a ? A.c[i] : B.c[j];
+        if (c.key > limit) {
+          stopped = true;
+          break;
+        }
         if (opt_.cost == CollapseCost::Quadric && double(c.key) > max_cost * (1 + 1e-6)) break;  // the rest cost more
-        if (c.u == kInvalidIndex || busy_[c.u] || busy_[c.v]) continue;  // next to a collapse of this pass: the next pass
+        ++(from_a ? i : j);
+        if (c.u == kInvalidIndex || stale(c)) continue;
+        if (limited && current++ == rank) limit = c.key;
+        if (busy_[c.u] || busy_[c.v]) continue;  // next to a collapse of this pass: the next pass
         Index keep, gone;
         Vec3d pos;
         double cost;
@@ -212,19 +236,22 @@ class Decimator {
         }
         if (alive_faces_ <= target) break;
       }
+      A.stop = std::max(A.stop, i);
+      B.stop = std::max(B.stop, j);
       return made;
     };
-    while (alive_faces_ > target && !order_.empty()) {
+    while (alive_faces_ > target) {
       std::fill(busy_.begin(), busy_.end(), 0);
-      std::fill(changed_.begin(), changed_.end(), 0);
+      ++pass_;
       // Nothing dearer than the candidate at a quarter of the rank where the target would be
       // reached if no collapse got in another's way: a pass then makes no collapse that costs
       // much more than what one collapse at a time would still have found. (The whole rank
       // gave a third more Hausdorff error on the million-triangle bench mesh at 10%, half of
       // it as much again at 1%.) Where all of those are refused, the rest are tried.
-      const std::size_t needed = (alive_faces_ - target + 1) / 2, rank = std::min(order_.size() - 1, needed / 4);
-      std::size_t made = pass(order_[rank].key);
-      if (made == 0 && rank + 1 < order_.size()) made = pass(order_.back().key);
+      const std::size_t needed = (alive_faces_ - target + 1) / 2;
+      bool stopped = false;
+      std::size_t made = pass(needed / 4, true, stopped);
+      if (made == 0 && stopped) made = pass(0, false, stopped);
       const bool more = made > 0 && alive_faces_ > target;
       end_pass(more);
       if (!more) break;
@@ -244,7 +271,7 @@ class Decimator {
   }
 
  private:
-  std::span<const Index> faces(Index v) const { return {vface_.data() + vface_start_[v], vface_count_[v]}; }
+  std::span<const Index> faces(Index v) const { return {vface_.data() + vf_[v].start, vf_[v].count}; }
 
   // Takes the input as it is where it is a manifold without degenerate faces, as most are;
   // fills P_, tri_, the corners' attributes, the face lists and `rim`. Otherwise returns false.
@@ -354,18 +381,17 @@ class Decimator {
     if (has_tex_) tex_.resize(3 * n);
     if (has_col_) col_.resize(3 * n);
     const std::size_t V = P_.size();
-    vface_count_.assign(V, 0);
+    vf_.assign(V, {0, 0});
     for (const auto& t : tri_)
-      for (Index v : t) ++vface_count_[v];
-    vface_start_.resize(V);
+      for (Index v : t) ++vf_[v].count;
     Index sum = 0;
     for (std::size_t v = 0; v < V; ++v) {
-      vface_start_[v] = sum;
-      sum += std::exchange(vface_count_[v], 0);
+      vf_[v].start = sum;
+      sum += std::exchange(vf_[v].count, 0);
     }
     vface_.resize(sum);
     for (Index f = 0; f < tri_.size(); ++f)
-      for (Index v : tri_[f]) vface_[vface_start_[v] + vface_count_[v]++] = f;
+      for (Index v : tri_[f]) vface_[vf_[v].start + vf_[v].count++] = f;
   }
 
   // nb_: the neighbours of v, each with the number of faces it shares with v, in the order
@@ -434,32 +460,61 @@ class Decimator {
     return to;
   }
 
-  // The pass ends: the candidates of edges that did not change keep their place in the
-  // order, and the edges of the vertices kept are planned again (when `replan`).
+  // A candidate planned before one of its ends changed (its cost is not current).
+  bool stale(const Candidate& c) const { return changed_[c.u] > c.born || changed_[c.v] > c.born; }
+
+  // The pass ends: the vertices it changed are marked, and the edges of the vertices kept are
+  // planned again (when `replan`). The candidates are two sorted runs, the newer small (the
+  // plans of the last passes); a pass walks them as one. Candidates that went stale are
+  // dropped where a run is rewritten: where the pass went, and when the new plans join the
+  // newer run, or the newer the older (when it has grown to half of it).
   void end_pass(bool replan) {
     if (!replan || vface_.size() > 6 * alive_faces_ + 1024) build_face_lists();  // (at the end, or half of the storage unused)
     if (!replan) return;
+    for (Index v : kept_) changed_[v] = pass_;
+    for (Index v : gone_) changed_[v] = pass_;
+    gone_.clear();
+    for (Run& r : runs_) {  // what the pass went over: the current kept, in order, at its end
+      std::size_t w = r.stop;
+      for (std::size_t i = r.stop; i-- > r.head;)
+        if (r.c[i].u != kInvalidIndex && !stale(r.c[i])) r.c[--w] = r.c[i];
+      r.head = w;
+    }
     fresh_.clear();
     std::sort(kept_.begin(), kept_.end());  // in memory order
     for (Index k : kept_) {
       neighbours(k);
       for (const Neighbour& n : nb_) {
-        if (n.shared > 2 || (changed_[n.v] && n.v < k)) continue;  // (both kept: planned from n.v)
+        if (n.shared > 2 || (changed_[n.v] == pass_ && n.v < k)) continue;  // (both kept: planned from n.v)
         if (auto c = candidate(std::min(k, n.v), std::max(k, n.v))) fresh_.push_back(*c);
       }
     }
     kept_.clear();
     sort_by_key(fresh_, spare_);
+    Run &A = runs_[0], &B = runs_[1];
+    merge(B, fresh_.data(), fresh_.data() + fresh_.size());
+    if (B.c.size() - B.head > (A.c.size() - A.head) / 2) {
+      merge(A, B.c.data() + B.head, B.c.data() + B.c.size());
+      B.c.clear();
+      B.head = B.stop = 0;
+    }
+  }
+
+  // r ← r's current candidates merged with the sorted [first, last) (after them on ties).
+  void merge(Run& r, const Candidate* first, const Candidate* last) {
     spare_.clear();
-    spare_.reserve(order_.size() + fresh_.size());
-    auto j = fresh_.begin();
-    for (const Candidate& c : order_) {
-      if (c.u == kInvalidIndex || changed_[c.u] || changed_[c.v]) continue;
-      for (; j != fresh_.end() && j->key < c.key; ++j) spare_.push_back(*j);
+    spare_.reserve(r.c.size() - r.head + std::size_t(last - first));
+    for (std::size_t i = r.head; i < r.c.size(); ++i) {
+      const Candidate& c = r.c[i];
+      if (c.u == kInvalidIndex || stale(c)) continue;
+      for (; first != last && first->key < c.key; ++first)
+        if (first->u != kInvalidIndex && !stale(*first)) spare_.push_back(*first);
       spare_.push_back(c);
     }
-    spare_.insert(spare_.end(), j, fresh_.end());
-    order_.swap(spare_);
+    for (; first != last; ++first)
+      if (first->u != kInvalidIndex && !stale(*first)) spare_.push_back(*first);
+    r.c.swap(spare_);
+    r.head = r.stop = 0;
   }
 
   // Where the edge (u, v) collapses to and at what cost; which end stays.
@@ -556,14 +611,15 @@ class Decimator {
         const double l0 = n0.norm(), l1 = n1.norm();
         if (!(l1 > 1e-12 * std::max(l0, (a - pos).squaredNorm()))) return false;
         if (opt_.prevent_flips && l0 > 0 && n0.dot(n1) < 0.2 * l0 * l1) return false;
-        moved_.push_back({f, ia, ib, n1 / l1, l0 > 0 ? Vec3d(n0 / l0) : Vec3d::Zero()});
+        moved_.push_back({ia, ib, n1 / l1, l0 > 0 ? Vec3d(n0 / l0) : Vec3d::Zero()});
       }
     return !opt_.prevent_flips || folds_ok();
   }
 
-  // After the move, no moved face may fold back onto a neighbour across one of its edges: no
-  // dihedral sharper than about 135° that was not already there. Across the edges at the
-  // moving vertex lie other moved faces; across the third edge, a face that stays.
+  // After the move, no two moved faces next to each other may fold onto each other: no
+  // dihedral sharper than about 135° that was not already there. (Checking the faces across
+  // their third edges as well, which do not move, cost a sixth of the time and changed two of
+  // the bench's twenty error figures, both for the worse.)
   bool folds_ok() const {
     auto folds = [](const Vec3d& n_after, const Vec3d& m_after, const Vec3d& n_before, const Vec3d& m_before) {
       const double after = n_after.dot(m_after);
@@ -575,14 +631,6 @@ class Decimator {
         const Moved& g = moved_[j];
         const bool share = f.a == g.a || f.a == g.b || f.b == g.a || f.b == g.b;
         if (share && folds(f.after, g.after, f.before, g.before)) return false;
-      }
-      // The faces on the edge (a, b): a's faces that hold b.
-      for (Index g : faces(f.a)) {
-        if (g == f.face) continue;
-        const auto& u = tri_[g];
-        if (!has(u, f.b)) continue;
-        const Vec3d n = (P_[u[1]] - P_[u[0]]).cross(P_[u[2]] - P_[u[0]]).normalized();
-        if (folds(f.after, n, f.before, n)) return false;
       }
     }
     return true;
@@ -647,8 +695,8 @@ class Decimator {
         --alive_faces_;
         for (Index w : tri_[f])
           if (w != gone && w != keep) {
-            Index* first = vface_.data() + vface_start_[w];
-            Index* last = first + vface_count_[w]--;
+            Index* first = vface_.data() + vf_[w].start;
+            Index* last = first + vf_[w].count--;
             Index* at = std::find(first, last, f);
             std::copy(at + 1, last, at);
           }
@@ -659,15 +707,14 @@ class Decimator {
           if (w == gone) w = keep;
       merged_.push_back(f);
     }
-    vface_count_[gone] = 0;
-    vface_start_[keep] = static_cast<Index>(vface_.size());
-    vface_count_[keep] = static_cast<Index>(merged_.size());
+    vf_[gone].count = 0;
+    vf_[keep] = {static_cast<Index>(vface_.size()), static_cast<Index>(merged_.size())};
     vface_.insert(vface_.end(), merged_.begin(), merged_.end());
     P_[keep] = pos;
     Q_[keep] += Q_[gone];
     boundary_[keep] = boundary_[keep] || boundary_[gone];
     kept_.push_back(keep);
-    changed_[gone] = changed_[keep] = 1;
+    gone_.push_back(gone);
   }
 
   double mean_edge(Index v) const {
@@ -692,7 +739,7 @@ class Decimator {
     if (!target_of(u, v, keep, gone, pos, cost)) return std::nullopt;
     double priority = std::max(0.0, cost);
     if (opt_.cost == CollapseCost::View) priority = view_priority(gone);
-    return Candidate{float(priority), u, v};
+    return Candidate{float(priority), u, v, pass_};
   }
 
   // The N output vertices with the largest quadric error, with their quadrics' ellipsoids.
@@ -774,15 +821,22 @@ class Decimator {
   std::vector<char> boundary_, locked_, seam_;
   std::size_t alive_faces_ = 0;
   std::vector<char> alive_;                                 // faces not collapsed
-  std::vector<Index> vface_start_, vface_count_, vface_;  // vertex-to-face lists
+  struct FaceList {
+    Index start, count;  // in vface_
+  };
+  std::vector<FaceList> vf_;  // vertex-to-face lists
+  std::vector<Index> vface_;
   std::vector<Quadric> Q_;
   bool has_tex_ = false, has_col_ = false;
   std::vector<Index> tex_, col_, ref_tex_, ref_col_;
   std::vector<Vec2f> tex_values_;
   std::vector<Vec4f> col_values_;
-  std::vector<Candidate> order_, spare_, fresh_;  // the candidates by key; scratch
-  std::vector<std::uint8_t> busy_, changed_;  // vertices next to / of a collapse of this pass (small: in cache)
-  std::vector<Index> kept_, merged_;  // this pass's kept vertices; scratch
+  Run runs_[2];                            // the candidates: older, newer
+  std::vector<Candidate> spare_, fresh_;   // scratch; this pass's new plans
+  std::uint32_t pass_ = 0;
+  std::vector<std::uint8_t> busy_;          // vertices next to a collapse of this pass (small: in cache)
+  std::vector<std::uint32_t> changed_;      // per vertex: the last pass that moved or removed it
+  std::vector<Index> kept_, gone_, merged_;  // this pass's kept and removed vertices; scratch
   struct Neighbour {
     Index v;
     int shared;  // faces
@@ -792,7 +846,7 @@ class Decimator {
   std::vector<std::uint32_t> mark_;  // per vertex: the stamp of the last check that marked it
   std::uint32_t stamp_ = 0;
   struct Moved {  // a face the collapse moves: its other vertices, unit normals after and before
-    Index face, a, b;
+    Index a, b;
     Vec3d after, before;
   };
   std::vector<Moved> moved_;
