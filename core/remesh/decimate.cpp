@@ -59,7 +59,7 @@ struct Quadric {
 // its edge, lower vertex first. Where it goes and what it costs are worked out again when it
 // is made, which is for a fraction of the candidates only.
 struct Candidate {
-  float key;
+  std::uint32_t key;  // order_bits of the priority
   Index u, v;
   std::uint32_t born;  // the pass that planned it (0: before the first)
 };
@@ -85,14 +85,15 @@ void radix_sort(std::vector<T>& c, std::vector<T>& scratch, Key key) {
   }
 }
 
-// Candidates by key (stable): the float's bits made monotone.
+// A float's bits made monotone: a < b exactly where order_bits(a) < order_bits(b).
+std::uint32_t order_bits(float f) {
+  std::uint32_t b;
+  std::memcpy(&b, &f, sizeof b);
+  return (b & 0x80000000u) ? ~b : (b | 0x80000000u);
+}
+
 void sort_by_key(std::vector<Candidate>& c, std::vector<Candidate>& scratch) {
-  auto bits = [](const Candidate& x) {
-    std::uint32_t b;
-    std::memcpy(&b, &x.key, sizeof b);
-    return (b & 0x80000000u) ? ~b : (b | 0x80000000u);
-  };
-  radix_sort(c, scratch, bits);
+  radix_sort(c, scratch, [](const Candidate& x) { return x.key; });
 }
 
 // Collapses are made in passes over the candidates in cost order. A collapse locks the
@@ -114,7 +115,17 @@ class Decimator {
     col_values_ = tri.colors.values;
     // The boundary: (u, v, w) for each face (u, v, w) whose edge u→v has no other face.
     std::vector<std::array<Index, 3>> rim;
-    if (!load_manifold(tri, rim)) load_repaired(tri, rim);
+    std::vector<std::array<Index, 2>> edges;  // each once, lower end first
+    if (!load_manifold(tri, rim, edges)) {
+      load_repaired(tri, rim);
+      edges.clear();
+      slot_.assign(P_.size(), 0);
+      for (Index v = 0; v < P_.size(); ++v) {
+        neighbours(v);
+        for (const Neighbour& n : nb_)
+          if (n.v > v && n.shared <= 2) edges.push_back({v, n.v});
+      }
+    }
     const std::size_t V = P_.size();
     // Plane quadrics, and constraint planes along the boundary (through the edge,
     // perpendicular to its face).
@@ -164,7 +175,7 @@ class Decimator {
     for (Index v = 0; v < V; ++v) locked_[v] = seam_[v] || (opt_.preserve_boundary && boundary_[v]);
     busy_.assign(V, 0);
     changed_.assign(V, 0);
-    slot_.assign(V, 0);
+    slot_.resize(V);
     mark_.assign(V, 0);
     if (opt_.cost == CollapseCost::View) {
       // Normalisers of the view heuristic, from the input.
@@ -177,13 +188,9 @@ class Decimator {
       if (!(max_len_ > 0)) max_len_ = 1;
     }
     std::vector<Candidate>& order = runs_[0].c;
-    order.reserve(3 * tri_.size() / 2 + rim.size() / 2);
-    for (Index v = 0; v < V; ++v) {
-      neighbours(v);
-      for (const Neighbour& n : nb_)
-        if (n.v > v && n.shared <= 2)
-          if (auto c = candidate(v, n.v)) order.push_back(*c);
-    }
+    order.reserve(edges.size());
+    for (const auto& [u, v] : edges)
+      if (auto c = candidate(u, v)) order.push_back(*c);
     sort_by_key(order, spare_);
   }
 
@@ -194,6 +201,14 @@ class Decimator {
     if (opt_.target_ratio) target = std::max(target, static_cast<std::size_t>(std::llround(*opt_.target_ratio * double(faces_in))));
     if (!opt_.target_faces && !opt_.target_ratio) target = 0;  // max_error alone
     const double max_cost = opt_.max_error ? (*opt_.max_error) * (*opt_.max_error) : INFINITY;
+    // Keys above it cost more than max_cost (the largest float not above it, as bits).
+    std::uint32_t cost_stop = UINT32_MAX;
+    if (opt_.cost == CollapseCost::Quadric && max_cost < INFINITY) {
+      const double x = max_cost * (1 + 1e-6);
+      float t = float(x);
+      if (double(t) > x) t = std::nextafter(t, -INFINITY);
+      cost_stop = order_bits(t);
+    }
     const std::size_t planned = faces_in > target ? (faces_in - target) / 2 + 1 : 1;
     std::size_t collapses = 0, next_report = 0;
     double err_sum = 0, err_max = 0;
@@ -201,7 +216,7 @@ class Decimator {
     // (when `limited`); returns the collapses made, and whether the rank stopped it.
     auto pass = [&](std::size_t rank, bool limited, bool& stopped) {
       std::size_t made = 0, current = 0;
-      float limit = INFINITY;
+      std::uint32_t limit = UINT32_MAX;
       stopped = false;
       Run &A = runs_[0], &B = runs_[1];
       std::size_t i = A.head, j = B.head;
@@ -213,7 +228,7 @@ class Decimator {
           stopped = true;
           break;
         }
-        if (opt_.cost == CollapseCost::Quadric && double(c.key) > max_cost * (1 + 1e-6)) break;  // the rest cost more
+        if (c.key > cost_stop) break;  // the rest cost more
         ++(from_a ? i : j);
         if (c.u == kInvalidIndex || stale(c)) continue;
         if (limited && current++ == rank) limit = c.key;
@@ -274,8 +289,9 @@ class Decimator {
   std::span<const Index> faces(Index v) const { return {vface_.data() + vf_[v].start, vf_[v].count}; }
 
   // Takes the input as it is where it is a manifold without degenerate faces, as most are;
-  // fills P_, tri_, the corners' attributes, the face lists and `rim`. Otherwise returns false.
-  bool load_manifold(const Mesh& tri, std::vector<std::array<Index, 3>>& rim) {
+  // fills P_, tri_, the corners' attributes, the face lists, `rim` and `edges`. Otherwise
+  // returns false.
+  bool load_manifold(const Mesh& tri, std::vector<std::array<Index, 3>>& rim, std::vector<std::array<Index, 2>>& edges) {
     const std::size_t F = tri.num_faces();
     tri_.resize(F);
     for (Index f = 0; f < F; ++f) {
@@ -291,41 +307,45 @@ class Decimator {
     alive_faces_ = F;
     reorder();
     build_face_lists();
-    // Around each vertex: every edge out of it in one face, into it in at most one, and the
-    // faces one fan (a walk across the edges meets them all).
-    struct Wedge {
-      Index next, prev;
+    // Around each vertex: every edge out of it in one face (so into it in at most one), and
+    // the faces one fan (a walk across the edges meets them all). The edges go to `edges`,
+    // each once, from its lower end, in the order they are first met.
+    constexpr std::size_t kMost = 64;  // faces around a vertex (more: the repair path)
+    Index next[kMost], prev[kMost];
+    // Per neighbour w of the vertex v at hand: the face around v whose edge runs v → w, and
+    // the one whose edge runs w → v (valid where `of` is v).
+    struct Link {
+      Index out_of = kInvalidIndex, out = 0, in_of = kInvalidIndex, in = 0;
     };
-    std::vector<Wedge> fan;
+    std::vector<Link> link(P_.size());
     for (Index v = 0; v < P_.size(); ++v) {
-      fan.clear();
-      for (Index f : faces(v)) {
-        const auto& t = tri_[f];
+      const auto fl = faces(v);
+      const std::size_t d = fl.size();
+      if (d > kMost) return false;
+      for (std::size_t i = 0; i < d; ++i) {
+        const auto& t = tri_[fl[i]];
         const int at = t[0] == v ? 0 : t[1] == v ? 1 : 2;
-        fan.push_back({t[(at + 1) % 3], t[(at + 2) % 3]});
+        const Index n = next[i] = t[(at + 1) % 3], p = prev[i] = t[(at + 2) % 3];
+        for (Index w : t)
+          if (w > v && link[w].out_of != v && link[w].in_of != v) edges.push_back({v, w});
+        if (link[n].out_of == v || link[p].in_of == v) return false;  // an edge in two faces the same way
+        link[n].out_of = v, link[n].out = Index(i);
+        link[p].in_of = v, link[p].in = Index(i);
       }
       std::size_t start = 0, open = 0;
-      for (std::size_t i = 0; i < fan.size(); ++i) {
-        int same = 0, back = 0, in = 0;
-        for (const Wedge& w : fan) {
-          same += w.next == fan[i].next;
-          back += w.prev == fan[i].next;
-          in += w.next == fan[i].prev;
-        }
-        if (same > 1 || back > 1) return false;
-        if (back == 0) rim.push_back({v, fan[i].next, fan[i].prev});
-        if (in == 0) start = i, ++open;  // the first face of an open fan
+      for (std::size_t i = 0; i < d; ++i) {
+        if (link[next[i]].in_of != v) rim.push_back({v, next[i], prev[i]});  // no face across v → next
+        if (link[prev[i]].out_of != v) start = i, ++open;                   // the first face of an open fan
       }
       if (open > 1) return false;
       std::size_t seen = 1;
-      for (std::size_t i = start;;) {
-        std::size_t j = 0;
-        while (j < fan.size() && fan[j].prev != fan[i].next) ++j;
-        if (j == fan.size() || j == start) break;
-        i = j;
+      for (std::size_t i = start;;) {  // across v → next: the face whose edge runs next → v
+        const Link& l = link[next[i]];
+        if (l.in_of != v || l.in == start) break;
+        i = l.in;
         ++seen;
       }
-      if (seen != fan.size() && !fan.empty()) return false;
+      if (seen != d && d > 0) return false;
     }
     return true;
   }
@@ -739,7 +759,7 @@ class Decimator {
     if (!target_of(u, v, keep, gone, pos, cost)) return std::nullopt;
     double priority = std::max(0.0, cost);
     if (opt_.cost == CollapseCost::View) priority = view_priority(gone);
-    return Candidate{float(priority), u, v, pass_};
+    return Candidate{order_bits(float(priority)), u, v, pass_};
   }
 
   // The N output vertices with the largest quadric error, with their quadrics' ellipsoids.
