@@ -592,7 +592,11 @@ class Decimator {
 
   bool valid(Index gone, Index keep, const Vec3d& pos) {
     // The faces on the edge and the vertices opposite it; keep's ring marked.
-    const std::uint32_t stamp = ++stamp_;
+    if (++stamp_ == 0) {  // wrapped: no mark may look current
+      std::fill(mark_.begin(), mark_.end(), 0u);
+      stamp_ = 1;
+    }
+    const std::uint32_t stamp = stamp_;
     Index opp[2], n_opp = 0;
     for (Index f : faces(keep)) {
       const auto& t = tri_[f];

@@ -231,6 +231,54 @@ TEST(Decimate, MessyInputsReachTheTarget) {
   }
 }
 
+// Clean manifold input is taken as it is; anything else goes through the half-edge mesh's
+// repair first. Each defect here must be seen, or the collapses around it would make the
+// output non-manifold.
+TEST(Decimate, EveryDefectGoesThroughTheRepair) {
+  const Mesh sphere = testing::icosphere(3);
+  const Index n = static_cast<Index>(sphere.num_vertices());
+  std::map<std::string, Mesh> cases;
+  {  // two spheres touching at one vertex (a pinch: two fans)
+    Mesh m = sphere;
+    const Vec3f shift = 2 * sphere.positions[0];
+    for (const Vec3f& p : sphere.positions) m.positions.push_back(p + shift);
+    for (std::size_t f = 0; f < sphere.num_faces(); ++f) {
+      std::vector<Index> c;
+      for (Index v : sphere.face(f)) c.push_back(v == 0 ? 0 : v + n);  // the copy of vertex 0 is vertex 0
+      m.add_face(c);
+    }
+    cases["pinched vertex"] = m;
+  }
+  auto with_face = [&](std::vector<Index> face, bool new_vertex) {
+    Mesh m = sphere;
+    if (new_vertex) m.positions.push_back(Vec3f(0, 0, 3));
+    m.add_face(face);
+    return m;
+  };
+  const auto f0 = sphere.face(0);
+  cases["edge in three faces"] = with_face({f0[0], f0[1], n}, true);
+  cases["face twice"] = with_face({f0[0], f0[1], f0[2]}, false);
+  cases["degenerate face"] = with_face({f0[0], f0[0], f0[1]}, false);
+  {
+    Mesh m = sphere;
+    std::swap(m.corners[0], m.corners[1]);  // one face turned against its neighbours
+    cases["inconsistent orientation"] = m;
+  }
+  for (const auto& [name, m] : cases) {
+    DecimateOptions o;
+    o.target_ratio = 0.3;
+    const auto r = run(m, o);
+    EXPECT_NO_THROW(r.mesh.validate()) << name;
+    EXPECT_GT(r.mesh.num_faces(), 0u) << name;
+    EXPECT_LE(double(r.mesh.num_faces()), 0.3 * double(r.report.faces_in) * 1.01 + 2) << name;
+    RepairReport repair;
+    HalfedgeMesh::build(r.mesh, &repair);
+    EXPECT_EQ(repair.non_manifold_edges, 0u) << name;
+    EXPECT_EQ(repair.non_manifold_vertices, 0u) << name;
+    EXPECT_EQ(repair.inconsistent_edges, 0u) << name;
+  }
+}
+
 TEST(Decimate, ViewCostKeepsDetailNearTheEye) {
   const Mesh in = testing::icosphere(4);
   DecimateOptions o;
