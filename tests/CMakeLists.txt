@@ -16,7 +16,7 @@ function(facet_test name)
 endfunction()
 
 # The I/O and mesh suites also run under ASan+UBSan (scripts/test builds build-asan).
-facet_test(mesh_tests core/mesh/halfedge_mesh_test.cpp core/mesh/mesh_ops_test.cpp)
+facet_test(mesh_tests core/mesh/halfedge_mesh_test.cpp core/mesh/mesh_ops_test.cpp core/mesh/big_vector_test.cpp)
 facet_test(io_tests core/io/readers_test.cpp core/io/writers_test.cpp core/io/bad_input_test.cpp)
 target_link_libraries(io_tests PRIVATE PkgConfig::STB)  # stb_image decodes the PNG written
 facet_test(analysis_tests core/analysis/analyze_test.cpp)

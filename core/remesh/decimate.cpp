@@ -10,6 +10,7 @@
 #include <span>
 #include <utility>
 
+#include "core/mesh/big_vector.h"
 #include "core/mesh/errors.h"
 #include "core/mesh/halfedge_mesh.h"
 #include "core/mesh/mesh_ops.h"
@@ -66,14 +67,15 @@ struct Candidate {
 
 // A sorted run of candidates.
 struct Run {
-  std::vector<Candidate> c;  // by key
+  BigVector<Candidate> c;  // by key
   std::size_t head = 0;      // before it: gone
   std::size_t stop = 0;      // how far the pass went
 };
 
 // Sorts by key(x), a 32-bit unsigned: a radix sort, three passes of 11 bits.
-template <class T, class Key>
-void radix_sort(std::vector<T>& c, std::vector<T>& scratch, Key key) {
+template <class Vector, class Key>
+void radix_sort(Vector& c, Vector& scratch, Key key) {
+  using T = typename Vector::value_type;
   scratch.resize(c.size());
   for (int shift = 0; shift < 32; shift += 11) {
     std::array<std::size_t, 2048> count{};
@@ -92,17 +94,17 @@ std::uint32_t order_bits(float f) {
   return (b & 0x80000000u) ? ~b : (b | 0x80000000u);
 }
 
-void sort_by_key(std::vector<Candidate>& c, std::vector<Candidate>& scratch) {
+void sort_by_key(BigVector<Candidate>& c, BigVector<Candidate>& scratch) {
   radix_sort(c, scratch, [](const Candidate& x) { return x.key; });
 }
 
 // Collapses are made in passes over the candidates in cost order. A collapse locks the
 // vertices around it for the rest of its pass, so every collapse of a pass sees its
-// neighbourhood as it was planned (the costs of its candidates are exact) and nothing
-// needs to be planned again until the pass ends; then the edges of the vertices kept are
-// planned again and merged into the order. A pass goes no further in the order than a quarter
-// of the collapses still needed, so it stays close to the cheapest-first order of one
-// collapse at a time.
+// neighbourhood as it was planned (the costs of its candidates are exact). The kept
+// vertex's edges are planned again right after its collapse (nothing around it changes
+// again in the pass) and join the order when the pass ends. A pass goes no further in the
+// order than a quarter of the collapses still needed, so it stays close to the
+// cheapest-first order of one collapse at a time.
 class Decimator {
  public:
   Decimator(const Mesh& input, const DecimateOptions& o) : opt_(o) {
@@ -115,7 +117,7 @@ class Decimator {
     col_values_ = tri.colors.values;
     // The boundary: (u, v, w) for each face (u, v, w) whose edge u→v has no other face.
     std::vector<std::array<Index, 3>> rim;
-    std::vector<std::array<Index, 2>> edges;  // each once, lower end first
+    BigVector<std::array<Index, 2>> edges;  // each once, lower end first
     if (!load_manifold(tri, rim, edges)) {
       load_repaired(tri, rim);
       edges.clear();
@@ -187,7 +189,7 @@ class Decimator {
       if (!(max_eye_ > 0)) max_eye_ = 1;
       if (!(max_len_ > 0)) max_len_ = 1;
     }
-    std::vector<Candidate>& order = runs_[0].c;
+    BigVector<Candidate>& order = runs_[0].c;
     order.reserve(edges.size());
     for (const auto& [u, v] : edges)
       if (auto c = candidate(u, v)) order.push_back(*c);
@@ -291,7 +293,7 @@ class Decimator {
   // Takes the input as it is where it is a manifold without degenerate faces, as most are;
   // fills P_, tri_, the corners' attributes, the face lists, `rim` and `edges`. Otherwise
   // returns false.
-  bool load_manifold(const Mesh& tri, std::vector<std::array<Index, 3>>& rim, std::vector<std::array<Index, 2>>& edges) {
+  bool load_manifold(const Mesh& tri, std::vector<std::array<Index, 3>>& rim, BigVector<std::array<Index, 2>>& edges) {
     const std::size_t F = tri.num_faces();
     tri_.resize(F);
     for (Index f = 0; f < F; ++f) {
@@ -317,7 +319,7 @@ class Decimator {
     struct Link {
       Index out_of = kInvalidIndex, out = 0, in_of = kInvalidIndex, in = 0;
     };
-    std::vector<Link> link(P_.size());
+    BigVector<Link> link(P_.size());
     for (Index v = 0; v < P_.size(); ++v) {
       const auto fl = faces(v);
       const std::size_t d = fl.size();
@@ -445,7 +447,7 @@ class Decimator {
       x = (x | (x << 4)) & 0x030C30C3u;
       return (x | (x << 2)) & 0x09249249u;
     };
-    std::vector<std::pair<std::uint32_t, Index>> keyed(V), scratch;  // (code, vertex)
+    BigVector<std::pair<std::uint32_t, Index>> keyed(V), scratch;  // (code, vertex)
     for (Index v = 0; v < V; ++v) {
       const Vec3d q = ((P_[v] - lo) * scale).cwiseMax(0.0).cwiseMin(1023.0);
       const std::uint32_t code = spread(std::uint32_t(q.x())) | (spread(std::uint32_t(q.y())) << 1) | (spread(std::uint32_t(q.z())) << 2);
@@ -454,7 +456,7 @@ class Decimator {
     radix_sort(keyed, scratch, [](const auto& x) { return x.first; });
     std::vector<Index> to(V);
     for (Index i = 0; i < V; ++i) to[keyed[i].second] = i;
-    std::vector<Vec3d> P(V);
+    BigVector<Vec3d> P(V);
     for (Index i = 0; i < V; ++i) P[i] = P_[keyed[i].second];
     P_.swap(P);
     // Faces by their lowest vertex (a counting sort), corners' attributes with them.
@@ -464,7 +466,7 @@ class Decimator {
       ++start[std::min({t[0], t[1], t[2]}) + 1];
     }
     for (std::size_t v = 0; v < V; ++v) start[v + 1] += start[v];
-    std::vector<std::array<Index, 3>> tri(F);
+    BigVector<std::array<Index, 3>> tri(F);
     std::vector<Index> tex(tex_.size()), col(col_.size());
     for (Index f = 0; f < F; ++f) {
       const Index g = start[std::min({tri_[f][0], tri_[f][1], tri_[f][2]})]++;
@@ -483,8 +485,8 @@ class Decimator {
   // A candidate planned before one of its ends changed (its cost is not current).
   bool stale(const Candidate& c) const { return changed_[c.u] > c.born || changed_[c.v] > c.born; }
 
-  // The pass ends: the vertices it changed are marked, and the edges of the vertices kept are
-  // planned again (when `replan`). The candidates are two sorted runs, the newer small (the
+  // The pass ends: the vertices it changed are marked, and the plans of the kept vertices'
+  // edges join the order (when `replan`). The candidates are two sorted runs, the newer small (the
   // plans of the last passes); a pass walks them as one. Candidates that went stale are
   // dropped where a run is rewritten: where the pass went, and when the new plans join the
   // newer run, or the newer the older (when it has grown to half of it).
@@ -500,19 +502,11 @@ class Decimator {
         if (r.c[i].u != kInvalidIndex && !stale(r.c[i])) r.c[--w] = r.c[i];
       r.head = w;
     }
-    fresh_.clear();
-    std::sort(kept_.begin(), kept_.end());  // in memory order
-    for (Index k : kept_) {
-      neighbours(k);
-      for (const Neighbour& n : nb_) {
-        if (n.shared > 2 || (changed_[n.v] == pass_ && n.v < k)) continue;  // (both kept: planned from n.v)
-        if (auto c = candidate(std::min(k, n.v), std::max(k, n.v))) fresh_.push_back(*c);
-      }
-    }
     kept_.clear();
     sort_by_key(fresh_, spare_);
     Run &A = runs_[0], &B = runs_[1];
     merge(B, fresh_.data(), fresh_.data() + fresh_.size());
+    fresh_.clear();
     if (B.c.size() - B.head > (A.c.size() - A.head) / 2) {
       merge(A, B.c.data() + B.head, B.c.data() + B.c.size());
       B.c.clear();
@@ -586,6 +580,14 @@ class Decimator {
     // A boundary vertex folds into an interior one: keep the boundary vertex instead.
     std::swap(keep, gone);
     return true;
+  }
+
+  // Asks for both cache lines of a quadric (80 bytes) before they are read. Planning a kept
+  // vertex's edges waited on its neighbours' quadrics one after another otherwise: a tenth
+  // of the time on the million-triangle mesh.
+  static void prefetch(const Quadric& q) {
+    __builtin_prefetch(q.q);
+    __builtin_prefetch(q.q + 9);
   }
 
   static bool has(const std::array<Index, 3>& t, Index v) { return t[0] == v || t[1] == v || t[2] == v; }
@@ -713,7 +715,10 @@ class Decimator {
       const Index f = of_gone ? *i : *j;
       i += of_gone;
       j += of_keep;
-      for (Index w : tri_[f]) busy_[w] = 1;
+      for (Index w : tri_[f]) {
+        busy_[w] = 1;
+        prefetch(Q_[w]);  // for planning keep's edges below
+      }
       if (of_gone && of_keep) {  // on the edge
         alive_[f] = 0;
         --alive_faces_;
@@ -739,6 +744,14 @@ class Decimator {
     boundary_[keep] = boundary_[keep] || boundary_[gone];
     kept_.push_back(keep);
     gone_.push_back(gone);
+    // Keep's edges planned again, while its neighbourhood is in cache. Their quadric costs
+    // cannot change before the pass ends: every vertex next to keep is busy, so neither their
+    // quadrics and positions nor keep's faces change again in this pass. (The view cost's
+    // mean edge length may see a later collapse two rings out; it is a heuristic either way.)
+    neighbours(keep);
+    for (const Neighbour& n : nb_)
+      if (n.shared <= 2)
+        if (auto c = candidate(std::min(keep, n.v), std::max(keep, n.v))) fresh_.push_back(*c);
   }
 
   double mean_edge(Index v) const {
@@ -840,34 +853,34 @@ class Decimator {
   }
 
   DecimateOptions opt_;
-  std::vector<Vec3d> P_;
-  std::vector<std::array<Index, 3>> tri_;  // the faces; the dead go when the face lists are rebuilt
+  BigVector<Vec3d> P_;
+  BigVector<std::array<Index, 3>> tri_;  // the faces; the dead go when the face lists are rebuilt
   std::vector<char> boundary_, locked_, seam_;
   std::size_t alive_faces_ = 0;
-  std::vector<char> alive_;                                 // faces not collapsed
+  BigVector<char> alive_;                                 // faces not collapsed
   struct FaceList {
     Index start, count;  // in vface_
   };
-  std::vector<FaceList> vf_;  // vertex-to-face lists
-  std::vector<Index> vface_;
-  std::vector<Quadric> Q_;
+  BigVector<FaceList> vf_;  // vertex-to-face lists
+  BigVector<Index> vface_;
+  BigVector<Quadric> Q_;
   bool has_tex_ = false, has_col_ = false;
   std::vector<Index> tex_, col_, ref_tex_, ref_col_;
   std::vector<Vec2f> tex_values_;
   std::vector<Vec4f> col_values_;
   Run runs_[2];                            // the candidates: older, newer
-  std::vector<Candidate> spare_, fresh_;   // scratch; this pass's new plans
+  BigVector<Candidate> spare_, fresh_;   // scratch; this pass's new plans
   std::uint32_t pass_ = 0;
   std::vector<std::uint8_t> busy_;          // vertices next to a collapse of this pass (small: in cache)
-  std::vector<std::uint32_t> changed_;      // per vertex: the last pass that moved or removed it
+  BigVector<std::uint32_t> changed_;      // per vertex: the last pass that moved or removed it
   std::vector<Index> kept_, gone_, merged_;  // this pass's kept and removed vertices; scratch
   struct Neighbour {
     Index v;
     int shared;  // faces
   };
   std::vector<Neighbour> nb_;
-  std::vector<Index> slot_;          // per vertex: its place in nb_ (when nb_ agrees)
-  std::vector<std::uint32_t> mark_;  // per vertex: the stamp of the last check that marked it
+  BigVector<Index> slot_;          // per vertex: its place in nb_ (when nb_ agrees)
+  BigVector<std::uint32_t> mark_;  // per vertex: the stamp of the last check that marked it
   std::uint32_t stamp_ = 0;
   struct Moved {  // a face the collapse moves: its other vertices, unit normals after and before
     Index a, b;
