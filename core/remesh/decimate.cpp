@@ -226,6 +226,28 @@ class Decimator {
         const bool from_a = i < A.c.size() && (j >= B.c.size() || A.c[i].key <= B.c[j].key);  // (the older first)
         if (!from_a && j >= B.c.size()) break;
         Candidate& c = from_a ? A.c[i] : B.c[j];
+        {
+          // The ends of the candidates ahead, which come at random (in cost order): their
+          // face lists, positions and quadrics 16 ahead, and the lists themselves (whose
+          // start is in cache by then) 4 ahead. A tenth of the time on the million-triangle
+          // mesh, the same on the small ones. (As a member function GCC 12 lost the gain.)
+          const BigVector<Candidate>& r = from_a ? A.c : B.c;
+          const std::size_t at = from_a ? i : j;
+          if (at + 16 < r.size() && r[at + 16].u != kInvalidIndex) {
+            const Candidate& x = r[at + 16];
+            __builtin_prefetch(&vf_[x.u]);
+            __builtin_prefetch(&vf_[x.v]);
+            __builtin_prefetch(&P_[x.u]);
+            __builtin_prefetch(&P_[x.v]);
+            prefetch(Q_[x.u]);
+            prefetch(Q_[x.v]);
+          }
+          if (at + 4 < r.size() && r[at + 4].u != kInvalidIndex) {
+            const Candidate& x = r[at + 4];
+            __builtin_prefetch(vface_.data() + vf_[x.u].start);
+            __builtin_prefetch(vface_.data() + vf_[x.v].start);
+          }
+        }
         if (c.key > limit) {
           stopped = true;
           break;
