@@ -175,6 +175,7 @@ class Decimator {
       }
     locked_.assign(V, 0);
     for (Index v = 0; v < V; ++v) locked_[v] = seam_[v] || (opt_.preserve_boundary && boundary_[v]);
+    beyond_cache_ = V * (sizeof(Vec3d) + sizeof(Quadric)) > (std::size_t(16) << 20);
     busy_.assign(V, 0);
     changed_.assign(V, 0);
     slot_.resize(V);
@@ -228,9 +229,11 @@ class Decimator {
         Candidate& c = from_a ? A.c[i] : B.c[j];
         {
           // The ends of the candidates ahead, which come at random (in cost order): their
-          // face lists, positions and quadrics 16 ahead, and the lists themselves (whose
-          // start is in cache by then) 4 ahead. A tenth of the time on the million-triangle
-          // mesh, the same on the small ones. (As a member function GCC 12 lost the gain.)
+          // face lists, positions and quadrics 16 ahead, the lists themselves (whose start is
+          // in cache by then) 8 ahead. Where the mesh is beyond the caches, also their faces
+          // 4 ahead and those faces' corners 2 ahead. An eighth of the time on the
+          // million-triangle mesh; the last two would cost the small meshes 5%, the first two
+          // cost them nothing. (As a member function, GCC 12 lost the gain.)
           const BigVector<Candidate>& r = from_a ? A.c : B.c;
           const std::size_t at = from_a ? i : j;
           if (at + 16 < r.size() && r[at + 16].u != kInvalidIndex) {
@@ -242,11 +245,19 @@ class Decimator {
             prefetch(Q_[x.u]);
             prefetch(Q_[x.v]);
           }
-          if (at + 4 < r.size() && r[at + 4].u != kInvalidIndex) {
-            const Candidate& x = r[at + 4];
+          if (at + 8 < r.size() && r[at + 8].u != kInvalidIndex) {
+            const Candidate& x = r[at + 8];
             __builtin_prefetch(vface_.data() + vf_[x.u].start);
             __builtin_prefetch(vface_.data() + vf_[x.v].start);
           }
+          auto ready = [&](std::size_t k) { return at + k < r.size() && r[at + k].u != kInvalidIndex && !busy_[r[at + k].u] && !busy_[r[at + k].v]; };
+          if (beyond_cache_ && ready(4))
+            for (Index w : {r[at + 4].u, r[at + 4].v})
+              for (Index f : faces(w)) __builtin_prefetch(&tri_[f]);
+          if (beyond_cache_ && ready(2))
+            for (Index w : {r[at + 2].u, r[at + 2].v})
+              for (Index f : faces(w))
+                for (Index corner : tri_[f]) __builtin_prefetch(&P_[corner]);
         }
         if (c.key > limit) {
           stopped = true;
@@ -893,6 +904,7 @@ class Decimator {
   Run runs_[2];                            // the candidates: older, newer
   BigVector<Candidate> spare_, fresh_;   // scratch; this pass's new plans
   std::uint32_t pass_ = 0;
+  bool beyond_cache_ = false;               // positions and quadrics over 16 MiB: prefetch deeper
   std::vector<std::uint8_t> busy_;          // vertices next to a collapse of this pass (small: in cache)
   BigVector<std::uint32_t> changed_;      // per vertex: the last pass that moved or removed it
   std::vector<Index> kept_, gone_, merged_;  // this pass's kept and removed vertices; scratch
