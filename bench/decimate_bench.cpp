@@ -144,14 +144,15 @@ int main(int argc, char** argv) {
   struct Input {
     std::string name;
     Mesh mesh;
-    int reps;
+    int reps;       // Facet and meshoptimizer: the best of these
+    int peer_reps;  // OpenMesh and CGAL (15 s and more a run on the big mesh)
   };
   std::vector<Input> inputs;
   for (const char* name : {"stanford-bunny.obj", "fandisk.obj", "spot_triangulated.obj", "camelhead.off"}) {
     Mesh m = triangulate(io::read_mesh_file(data + "/" + name));
     m.texcoords.clear();  // geometry only, as every peer here sees it
     m.normals.clear();
-    inputs.push_back({name, std::move(m), 3});
+    inputs.push_back({name, std::move(m), 3, 3});
   }
   {
     // A scan of over a million triangles: the bunny, Loop-subdivided twice.
@@ -161,7 +162,7 @@ int main(int argc, char** argv) {
     o.levels = 2;
     Mesh big = subdivide(inputs[0].mesh, o, progress);
     big.normals.clear();
-    inputs.push_back({"stanford-bunny.obj, Loop ×2", std::move(big), 1});
+    inputs.push_back({"stanford-bunny.obj, Loop ×2", std::move(big), 3, 1});
   }
   std::printf("| mesh | faces in | target | Facet s (M tri/s) | meshoptimizer s | OpenMesh s | CGAL s | Facet / meshoptimizer time | "
               "Hausdorff ×10⁻³: Facet / meshopt / OpenMesh / CGAL | RMS ×10⁻⁴: Facet / meshopt / OpenMesh / CGAL | faces out: Facet / meshopt / OpenMesh / CGAL |\n");
@@ -169,8 +170,8 @@ int main(int argc, char** argv) {
   for (const Input& in : inputs) {
     const double diag = bounding_box(in.mesh).diagonal().norm();
     for (double ratio : {0.1, 0.01}) {
-      const Run runs[4] = {run_facet(in.mesh, ratio, in.reps), run_meshopt(in.mesh, ratio, in.reps), run_openmesh(in.mesh, ratio, in.reps),
-                           run_cgal(in.mesh, ratio, in.reps)};
+      const Run runs[4] = {run_facet(in.mesh, ratio, in.reps), run_meshopt(in.mesh, ratio, in.reps), run_openmesh(in.mesh, ratio, in.peer_reps),
+                           run_cgal(in.mesh, ratio, in.peer_reps)};
       SurfaceDeviation dev[4];
       for (int i = 0; i < 4; ++i) dev[i] = surface_deviation(in.mesh, runs[i].mesh);
       std::printf("| %s | %zu | %g%% | %.3f (%.2f) | %.3f | %.3f | %.3f | %.2f | %.2f / %.2f / %.2f / %.2f | %.2f / %.2f / %.2f / %.2f | %zu / %zu / %zu / %zu |\n",

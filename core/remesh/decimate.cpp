@@ -159,9 +159,9 @@ class Decimator {
     }
     // Seams: vertices whose corners carry different attribute values stay where they are.
     seam_.assign(V, 0);
-    ref_tex_.assign(V, kInvalidIndex);
-    ref_col_.assign(V, kInvalidIndex);
-    for (Index f = 0; f < tri_.size(); ++f)
+    ref_tex_.assign(has_tex_ ? V : 0, kInvalidIndex);
+    ref_col_.assign(has_col_ ? V : 0, kInvalidIndex);
+    for (Index f = 0; f < (has_tex_ || has_col_ ? tri_.size() : 0); ++f)
       for (int k = 0; k < 3; ++k) {
         const Index v = tri_[f][k];
         if (has_tex_) {
@@ -229,11 +229,11 @@ class Decimator {
         Candidate& c = from_a ? A.c[i] : B.c[j];
         {
           // The ends of the candidates ahead, which come at random (in cost order): their
-          // face lists, positions and quadrics 16 ahead, the lists themselves (whose start is
-          // in cache by then) 8 ahead. Where the mesh is beyond the caches, also their faces
-          // 4 ahead and those faces' corners 2 ahead. An eighth of the time on the
-          // million-triangle mesh; the last two would cost the small meshes 5%, the first two
-          // cost them nothing. (As a member function, GCC 12 lost the gain.)
+          // face lists, positions, quadrics and pass stamps 16 ahead, the lists themselves
+          // (whose start is in cache by then) 8 ahead. Where the mesh is beyond the caches,
+          // also their faces 4 ahead and those faces' corners 2 ahead. A fifth of the time on
+          // the million-triangle mesh; the last two would cost the small meshes 5%, the first
+          // two cost them nothing. (As a member function, GCC 12 lost the gain.)
           const BigVector<Candidate>& r = from_a ? A.c : B.c;
           const std::size_t at = from_a ? i : j;
           if (at + 16 < r.size() && r[at + 16].u != kInvalidIndex) {
@@ -244,6 +244,8 @@ class Decimator {
             __builtin_prefetch(&P_[x.v]);
             prefetch(Q_[x.u]);
             prefetch(Q_[x.v]);
+            __builtin_prefetch(&changed_[x.u]);
+            __builtin_prefetch(&changed_[x.v]);
           }
           if (at + 8 < r.size() && r[at + 8].u != kInvalidIndex) {
             const Candidate& x = r[at + 8];
@@ -257,7 +259,11 @@ class Decimator {
           if (beyond_cache_ && ready(2))
             for (Index w : {r[at + 2].u, r[at + 2].v})
               for (Index f : faces(w))
-                for (Index corner : tri_[f]) __builtin_prefetch(&P_[corner]);
+                for (Index corner : tri_[f]) {  // (for the fold check, the link check, the collapse)
+                  __builtin_prefetch(&P_[corner]);
+                  __builtin_prefetch(&mark_[corner]);
+                  __builtin_prefetch(&vf_[corner]);
+                }
         }
         if (c.key > limit) {
           stopped = true;
@@ -641,6 +647,7 @@ class Decimator {
       opp[n_opp++] = t[0] ^ t[1] ^ t[2] ^ gone ^ keep;
     }
     if (n_opp == 0) return false;
+    for (Index k = 0; k < n_opp; ++k) __builtin_prefetch(vface_.data() + vf_[opp[k]].start);  // the collapse edits them
     if (n_opp == 2 && (opp[0] == opp[1] || (boundary_[gone] && boundary_[keep]))) return false;  // twice the same face / would pinch
     // Link condition: the vertices next to both ends are exactly the opposite ones. With the
     // vertices it asks the same of edges: a face (gone, o₁, o₂) and a face (keep, o₁, o₂)
