@@ -35,7 +35,7 @@ struct HugePageAllocator {
       const auto first = reinterpret_cast<std::uintptr_t>(p);
       const std::uintptr_t at = (first + kPage - 1) & ~std::uintptr_t(kPage - 1);
       if (at > first) munmap(p, at - first);
-      if (first + kPage > at) munmap(reinterpret_cast<void*>(at + size), first + kPage - at);
+      munmap(reinterpret_cast<void*>(at + size), first + kPage - at);  // (at < first + kPage)
       madvise(reinterpret_cast<void*>(at), size, MADV_HUGEPAGE);  // a hint: failure is harmless
       return reinterpret_cast<T*>(at);
     }

@@ -9,8 +9,9 @@
 // perpendicular to its face) so outlines stay in place.
 //
 // The cheapest collapses go first, in passes: within a pass, in cost order and no two next
-// to each other; between passes, the edges of the vertices kept are costed again. This is
-// the order of one collapse at a time, up to collapses that a pass leaves for the next.
+// to each other; the edges of each kept vertex are costed again after its collapse and join
+// the order between passes. This is the order of one collapse at a time, up to collapses
+// that a pass leaves for the next.
 //
 // Collapses keep the mesh manifold (the link condition), never flip a face (the new normal
 // must stay within about 80° of the old one when prevent_flips), and never create a
