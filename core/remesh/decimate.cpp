@@ -72,17 +72,25 @@ struct Run {
   std::size_t stop = 0;      // how far the pass went
 };
 
-// Sorts by key(x), a 32-bit unsigned: a radix sort, three passes of 11 bits.
+// Sorts by key(x), a 32-bit unsigned: a radix sort, three digits of 11 bits, all counted in
+// one read.
 template <class Vector, class Key>
 void radix_sort(Vector& c, Vector& scratch, Key key) {
   using T = typename Vector::value_type;
+  constexpr int kDigits = 3, kBits = 11;
+  constexpr std::uint32_t kMask = (1u << kBits) - 1;
+  std::array<std::array<std::size_t, kMask + 1>, kDigits> count{};
+  for (const T& x : c) {
+    const std::uint32_t k = key(x);
+    for (int d = 0; d < kDigits; ++d) ++count[d][(k >> (kBits * d)) & kMask];
+  }
   scratch.resize(c.size());
-  for (int shift = 0; shift < 32; shift += 11) {
-    std::array<std::size_t, 2048> count{};
-    for (const T& x : c) ++count[(key(x) >> shift) & 2047];
+  for (int d = 0; d < kDigits; ++d) {
+    const int shift = kBits * d;
+    auto& n = count[d];
     std::size_t sum = 0;
-    for (std::size_t& n : count) sum += std::exchange(n, sum);
-    for (const T& x : c) scratch[count[(key(x) >> shift) & 2047]++] = x;
+    for (std::size_t& k : n) sum += std::exchange(k, sum);
+    for (const T& x : c) scratch[n[(key(x) >> shift) & kMask]++] = x;
     c.swap(scratch);
   }
 }
