@@ -710,7 +710,8 @@ class Decimator {
     return true;
   }
 
-  void collapse(Index gone, Index keep, const Vec3d& pos) {
+  // Texture coordinates and colours of the corners that a collapse moves to keep.
+  void carry_attributes(Index gone, Index keep, const Vec3d& pos) {
     // Attribute of `gone`'s corners once they belong to `keep`.
     Index seam_tex = kInvalidIndex, seam_col = kInvalidIndex;
     for (Index f : faces(gone))
@@ -752,6 +753,10 @@ class Decimator {
             if (has_col_) col_[3 * f + k] = new_col;
           }
       }
+  }
+
+  void collapse(Index gone, Index keep, const Vec3d& pos) {
+    if (has_tex_ || has_col_) carry_attributes(gone, keep, pos);
     // The faces on the edge (in both lists) go; gone's others move to keep, whose new list
     // (the two merged, in face order) goes to the end of the storage. Every vertex of these
     // faces waits for the next pass.
