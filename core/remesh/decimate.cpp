@@ -641,11 +641,7 @@ class Decimator {
 
   bool valid(Index gone, Index keep, const Vec3d& pos) {
     // The faces on the edge and the vertices opposite it; keep's ring marked.
-    if (++stamp_ == 0) {  // wrapped: no mark may look current
-      std::fill(mark_.begin(), mark_.end(), 0u);
-      stamp_ = 1;
-    }
-    const std::uint32_t stamp = stamp_;
+    const std::uint32_t stamp = next_stamp();
     Index opp[2], n_opp = 0;
     for (Index f : faces(keep)) {
       const auto& t = tri_[f];
@@ -694,20 +690,48 @@ class Decimator {
   // dihedral sharper than about 135° that was not already there. (Checking the faces across
   // their third edges as well, which do not move, cost a sixth of the time and changed two of
   // the bench's twenty error figures, both for the worse.)
-  bool folds_ok() const {
-    auto folds = [](const Vec3d& n_after, const Vec3d& m_after, const Vec3d& n_before, const Vec3d& m_before) {
-      const double after = n_after.dot(m_after);
-      return after < -0.7 && after < n_before.dot(m_before) - 1e-9;
-    };
-    for (std::size_t i = 0; i < moved_.size(); ++i) {
-      const Moved& f = moved_[i];
-      for (std::size_t j = i + 1; j < moved_.size(); ++j) {
-        const Moved& g = moved_[j];
-        const bool share = f.a == g.a || f.a == g.b || f.b == g.a || f.b == g.b;
-        if (share && folds(f.after, g.after, f.before, g.before)) return false;
+  struct Moved {  // a face the collapse moves: its other vertices, unit normals after and before
+    Index a, b;
+    Vec3d after, before;
+  };
+  static bool folds(const Moved& f, const Moved& g) {
+    const double after = f.after.dot(g.after);
+    return after < -0.7 && after < f.before.dot(g.before) - 1e-9;
+  }
+  bool folds_ok() {
+    // Faces next to each other share one of their moved-around vertices, and in a fan each of
+    // those has two of the faces: they are paired through it (slot_ holds the first face;
+    // mark_ says whether one or two were met). A third face at a vertex: every pair is tried.
+    const std::uint32_t once = next_stamp(), twice = next_stamp();
+    for (std::size_t i = 0; i < moved_.size(); ++i)
+      for (Index w : {moved_[i].a, moved_[i].b}) {
+        if (mark_[w] == twice) return folds_ok_all();
+        if (mark_[w] != once) {
+          mark_[w] = once;
+          slot_[w] = Index(i);
+        } else {
+          mark_[w] = twice;
+          if (folds(moved_[slot_[w]], moved_[i])) return false;
+        }
       }
-    }
     return true;
+  }
+  bool folds_ok_all() const {
+    for (std::size_t i = 0; i < moved_.size(); ++i)
+      for (std::size_t j = i + 1; j < moved_.size(); ++j) {
+        const Moved &f = moved_[i], &g = moved_[j];
+        if ((f.a == g.a || f.a == g.b || f.b == g.a || f.b == g.b) && folds(f, g)) return false;
+      }
+    return true;
+  }
+
+  // A stamp no per-vertex mark holds yet.
+  std::uint32_t next_stamp() {
+    if (++stamp_ == 0) {  // wrapped: no mark may look current
+      std::fill(mark_.begin(), mark_.end(), 0u);
+      stamp_ = 1;
+    }
+    return stamp_;
   }
 
   // Texture coordinates and colours of the corners that a collapse moves to keep.
@@ -933,13 +957,9 @@ class Decimator {
     int shared;  // faces
   };
   std::vector<Neighbour> nb_;
-  BigVector<Index> slot_;          // per vertex: its place in nb_ (when nb_ agrees)
+  BigVector<Index> slot_;          // per vertex: its place in nb_ (when nb_ agrees); the fold check's first face
   BigVector<std::uint32_t> mark_;  // per vertex: the stamp of the last check that marked it
   std::uint32_t stamp_ = 0;
-  struct Moved {  // a face the collapse moves: its other vertices, unit normals after and before
-    Index a, b;
-    Vec3d after, before;
-  };
   std::vector<Moved> moved_;
   double max_eye_ = 0, max_len_ = 0;
 };
