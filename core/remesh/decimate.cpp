@@ -68,8 +68,8 @@ struct Candidate {
 // A sorted run of candidates.
 struct Run {
   BigVector<Candidate> c;  // by key
-  std::size_t head = 0;      // before it: gone
-  std::size_t stop = 0;      // how far the pass went
+  std::size_t head = 0;    // before it: gone
+  std::size_t stop = 0;    // how far the pass went
 };
 
 // Sorts by key(x), a 32-bit unsigned: a radix sort, three digits of 11 bits, all counted in
@@ -934,7 +934,7 @@ class Decimator {
   BigVector<std::array<Index, 3>> tri_;  // the faces; the dead go when the face lists are rebuilt
   std::vector<char> boundary_, locked_, seam_;
   std::size_t alive_faces_ = 0;
-  BigVector<char> alive_;                                 // faces not collapsed
+  BigVector<char> alive_;  // faces not collapsed
   struct FaceList {
     Index start, count;  // in vface_
   };
@@ -945,20 +945,20 @@ class Decimator {
   std::vector<Index> tex_, col_, ref_tex_, ref_col_;
   std::vector<Vec2f> tex_values_;
   std::vector<Vec4f> col_values_;
-  Run runs_[2];                            // the candidates: older, newer
-  BigVector<Candidate> spare_, fresh_;   // scratch; this pass's new plans
+  Run runs_[2];                              // the candidates: older, newer
+  BigVector<Candidate> spare_, fresh_;       // scratch; this pass's new plans
   std::uint32_t pass_ = 0;
-  bool beyond_cache_ = false;               // positions and quadrics over 16 MiB: prefetch deeper
-  std::vector<std::uint8_t> busy_;          // vertices next to a collapse of this pass (small: in cache)
-  BigVector<std::uint32_t> changed_;      // per vertex: the last pass that moved or removed it
+  bool beyond_cache_ = false;                // positions and quadrics over 16 MiB: prefetch deeper
+  std::vector<std::uint8_t> busy_;           // vertices next to a collapse of this pass (small: in cache)
+  BigVector<std::uint32_t> changed_;         // per vertex: the last pass that moved or removed it
   std::vector<Index> kept_, gone_, merged_;  // this pass's kept and removed vertices; scratch
   struct Neighbour {
     Index v;
     int shared;  // faces
   };
   std::vector<Neighbour> nb_;
-  BigVector<Index> slot_;          // per vertex: its place in nb_ (when nb_ agrees); the fold check's first face
-  BigVector<std::uint32_t> mark_;  // per vertex: the stamp of the last check that marked it
+  BigVector<Index> slot_;          // per vertex: its place in nb_ (when nb_ agrees), or the fold check's first face
+  BigVector<std::uint32_t> mark_;  // per vertex: the stamp of the last check (link or fold) that marked it
   std::uint32_t stamp_ = 0;
   std::vector<Moved> moved_;
   double max_eye_ = 0, max_len_ = 0;
