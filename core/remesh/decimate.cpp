@@ -60,6 +60,8 @@ struct Quadric {
 // its edge, lower vertex first. Where it goes and what it costs are worked out again when it
 // is made, which is for a fraction of the candidates only.
 struct Candidate {
+  Candidate() {}  // (uninitialised: a merge sizes its buffer before it writes it)
+  Candidate(std::uint32_t k, Index a, Index b, std::uint32_t p) : key(k), u(a), v(b), born(p) {}
   std::uint32_t key;  // order_bits of the priority
   Index u, v;
   std::uint32_t born;  // the pass that planned it (0: before the first)
@@ -529,8 +531,16 @@ class Decimator {
     return to;
   }
 
-  // A candidate planned before one of its ends changed (its cost is not current).
+  // A candidate planned before one of its ends last changed (its cost is not current).
   bool stale(const Candidate& c) const { return changed_[c.u] > c.born || changed_[c.v] > c.born; }
+  // Whether it still stands: not dropped, not stale. Without branches, for merges, where
+  // which do is as good as random. (Where the pass went, most are dropped, and the branches
+  // that skip them were faster.)
+  bool is_current(const Candidate& c) const {
+    const bool live = c.u != kInvalidIndex;
+    const Index u = live ? c.u : 0, v = live ? c.v : 0;
+    return live & (changed_[u] <= c.born) & (changed_[v] <= c.born);
+  }
 
   // The pass ends: the vertices it changed are marked, and the plans of the kept vertices'
   // edges join the order (when `replan`). The candidates are two sorted runs, the newer small (the
@@ -561,19 +571,31 @@ class Decimator {
     }
   }
 
-  // r ← r's current candidates merged with the sorted [first, last) (after them on ties).
-  void merge(Run& r, const Candidate* first, const Candidate* last) {
-    spare_.clear();
-    spare_.reserve(r.c.size() - r.head + std::size_t(last - first));
-    for (std::size_t i = r.head; i < r.c.size(); ++i) {
-      const Candidate& c = r.c[i];
-      if (c.u == kInvalidIndex || stale(c)) continue;
-      for (; first != last && first->key < c.key; ++first)
-        if (first->u != kInvalidIndex && !stale(*first)) spare_.push_back(*first);
-      spare_.push_back(c);
+  // Moves the current candidates of [first, last) to its front, in order; returns their end.
+  Candidate* keep_current(Candidate* first, Candidate* last) const {
+    Candidate* w = first;
+    for (; first != last; ++first) {
+      *w = *first;
+      w += is_current(*first);
     }
-    for (; first != last; ++first)
-      if (first->u != kInvalidIndex && !stale(*first)) spare_.push_back(*first);
+    return w;
+  }
+
+  // r ← r's current candidates merged with the current ones of the sorted [first, last)
+  // (after them on ties); drops the stale ones of both in place first.
+  void merge(Run& r, Candidate* first, Candidate* last) {
+    const Candidate* a = r.c.data() + r.head;
+    const Candidate* const a_end = keep_current(r.c.data() + r.head, r.c.data() + r.c.size());
+    last = keep_current(first, last);
+    spare_.resize(std::size_t(a_end - a) + std::size_t(last - first));
+    Candidate* out = spare_.data();
+    while (a != a_end && first != last) {
+      const bool take = first->key < a->key;
+      *out++ = *(take ? first : a);
+      first += take;
+      a += !take;
+    }
+    std::copy(first, last, std::copy(a, a_end, out));
     r.c.swap(spare_);
     r.head = r.stop = 0;
   }
