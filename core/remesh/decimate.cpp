@@ -581,12 +581,12 @@ class Decimator {
     return w;
   }
 
-  // r ← r's current candidates merged with the current ones of the sorted [first, last)
-  // (after them on ties); drops the stale ones of both in place first.
-  void merge(Run& r, Candidate* first, Candidate* last) {
+  // r ← r's current candidates merged with the sorted [first, last), all current (after them
+  // on ties). (The new plans are current when the pass ends, since every vertex next to a
+  // collapse is busy for the rest of its pass, and so is the newer run just after they join it.)
+  void merge(Run& r, const Candidate* first, const Candidate* last) {
     const Candidate* a = r.c.data() + r.head;
     const Candidate* const a_end = keep_current(r.c.data() + r.head, r.c.data() + r.c.size());
-    last = keep_current(first, last);
     spare_.resize(std::size_t(a_end - a) + std::size_t(last - first));
     Candidate* out = spare_.data();
     while (a != a_end && first != last) {
