@@ -664,26 +664,29 @@ class Decimator {
   bool valid(Index gone, Index keep, const Vec3d& pos) {
     // The faces on the edge and the vertices opposite it; keep's ring marked.
     const std::uint32_t stamp = next_stamp();
-    Index opp[2], n_opp = 0;
+    Index opp[2], edge[2], n_opp = 0;
     for (Index f : faces(keep)) {
       const auto& t = tri_[f];
       for (Index w : t) mark_[w] = stamp;
       if (!has(t, gone)) continue;
       if (n_opp == 2) return false;  // a third face on the edge
+      edge[n_opp] = f;
       opp[n_opp++] = t[0] ^ t[1] ^ t[2] ^ gone ^ keep;
     }
     if (n_opp == 0) return false;
     for (Index k = 0; k < n_opp; ++k) __builtin_prefetch(vface_.data() + vf_[opp[k]].start);  // the collapse edits them
     if (n_opp == 2 && (opp[0] == opp[1] || (boundary_[gone] && boundary_[keep]))) return false;  // twice the same face / would pinch
+    if (n_opp == 1) edge[1] = edge[0], opp[1] = opp[0];  // (one face on the edge: the tests below read both)
+    auto on_edge = [&](Index f) { return f == edge[0] || f == edge[1]; };
     // Link condition: the vertices next to both ends are exactly the opposite ones. With the
     // vertices it asks the same of edges: a face (gone, o₁, o₂) and a face (keep, o₁, o₂)
     // would become one face twice (a tetrahedron collapsing).
     bool spans_gone = false;
     for (Index f : faces(gone)) {
+      if (on_edge(f)) continue;
       const auto& t = tri_[f];
-      if (has(t, keep)) continue;
       for (Index w : t)
-        if (w != gone && mark_[w] == stamp && w != opp[0] && (n_opp == 1 || w != opp[1])) return false;
+        if (w != gone && mark_[w] == stamp && w != opp[0] && w != opp[1]) return false;
       spans_gone = spans_gone || (n_opp == 2 && has(t, opp[0]) && has(t, opp[1]));
     }
     if (spans_gone)
@@ -693,8 +696,8 @@ class Decimator {
     moved_.clear();
     for (Index moved : {gone, keep})
       for (Index f : faces(moved)) {
+        if (on_edge(f)) continue;
         const auto& t = tri_[f];
-        if (has(t, gone) && has(t, keep)) continue;
         // The face's two other vertices, in order after the moving one.
         const int at = t[0] == moved ? 0 : t[1] == moved ? 1 : 2;
         const Index ia = t[(at + 1) % 3], ib = t[(at + 2) % 3];
