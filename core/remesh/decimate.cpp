@@ -320,7 +320,14 @@ class Decimator {
       if (made == 0 && stopped) made = pass(0, false, stopped);
       const bool more = made > 0 && alive_faces_ > target;
       end_pass(more);
-      if (!more) break;
+      if (more) continue;
+      // Stuck short of the target: every collapse left is refused. Where the 60° bound may be
+      // what refuses them (a few dozen faces left), the rest may turn faces by up to about 80°,
+      // the bound that used to hold throughout, and every edge is planned again.
+      const bool stuck = made == 0 && alive_faces_ > target && (opt_.target_faces || opt_.target_ratio);
+      if (!stuck || !opt_.prevent_flips || flip_cos_ == kLooseFlipCos) break;
+      flip_cos_ = kLooseFlipCos;
+      plan_all();
     }
     progress.update("collapse", 1.0);
     DecimateResult r;
@@ -571,6 +578,25 @@ class Decimator {
     }
   }
 
+  // Every edge planned again, as the only run (after the face lists are rebuilt).
+  void plan_all() {
+    for (Run& r : runs_) {
+      r.c.clear();
+      r.head = r.stop = 0;
+    }
+    fresh_.clear();
+    kept_.clear();
+    gone_.clear();
+    BigVector<Candidate>& order = runs_[0].c;
+    for (Index v = 0; v < P_.size(); ++v) {
+      neighbours(v);
+      for (const Neighbour& n : nb_)
+        if (n.v > v && n.shared <= 2)
+          if (auto c = candidate(v, n.v)) order.push_back(*c);
+    }
+    sort_by_key(order, spare_);
+  }
+
   // Moves the current candidates of [first, last) to its front, in order; returns their end.
   Candidate* keep_current(Candidate* first, Candidate* last) const {
     Candidate* w = first;
@@ -707,7 +733,7 @@ class Decimator {
         if (!(l1 > 1e-12 * std::max(l0, (a - pos).squaredNorm()))) return false;
         // Turned by more than 60°. (At about 80°, the bound before, the bench's Hausdorff error
         // was 28% higher for spot at 1%, 21% for camelhead at 1%, 15% for the big mesh at 1%.)
-        if (opt_.prevent_flips && l0 > 0 && n0.dot(n1) < 0.5 * l0 * l1) return false;
+        if (opt_.prevent_flips && l0 > 0 && n0.dot(n1) < flip_cos_ * l0 * l1) return false;
         moved_.push_back({ia, ib, n1 / l1, l0 > 0 ? Vec3d(n0 / l0) : Vec3d::Zero()});
       }
     return !opt_.prevent_flips || folds_ok();
@@ -975,6 +1001,8 @@ class Decimator {
   Run runs_[2];                              // the candidates: older, newer
   BigVector<Candidate> spare_, fresh_;       // scratch; this pass's new plans
   std::uint32_t pass_ = 0;
+  static constexpr double kLooseFlipCos = 0.2;  // cos of about 80°
+  double flip_cos_ = 0.5;                    // a moved face turns by less than this angle's cosine
   bool beyond_cache_ = false;                // positions and quadrics over 16 MiB: prefetch deeper
   std::vector<std::uint8_t> busy_;           // vertices next to a collapse of this pass (small: in cache)
   BigVector<std::uint32_t> changed_;         // per vertex: the last pass that moved or removed it

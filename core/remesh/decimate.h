@@ -14,11 +14,12 @@
 // that a pass leaves for the next.
 //
 // Collapses keep the mesh manifold (the link condition), never flip a face (the new normal
-// must stay within 60° of the old one when prevent_flips), and never create a
-// degenerate or duplicate face. Texture coordinates and colours follow: per-vertex values
-// are interpolated along the edge; where they are per corner, a vertex on a seam (whose
-// corners disagree) stays where it is, so seams behave as boundaries and textures do not
-// tear. Normals are dropped (writers recompute them).
+// must stay within 60° of the old one when prevent_flips, about 80° once nothing else can
+// collapse short of the target), and never create a degenerate or duplicate face. Texture
+// coordinates and colours follow: per-vertex values are interpolated along the edge; where
+// they are per corner, a vertex on a seam (whose corners disagree) stays where it is, so
+// seams behave as boundaries and textures do not tear. Normals are dropped (writers
+// recompute them).
 //
 // Errors are distances in model units: the square root of a vertex's quadric error, which
 // is the root of the summed squared distances to the planes of the faces merged into it,
@@ -44,7 +45,7 @@ struct DecimateOptions {
   std::optional<double> max_error;         //!< stop before an error above this, model units
   bool preserve_boundary = false;          //!< boundary vertices never move (locked)
   Placement placement = Placement::Optimal;
-  bool prevent_flips = true;               //!< reject collapses that turn a face by more than 60°
+  bool prevent_flips = true;               //!< reject collapses that turn a face by more than 60° (80° when stuck)
   CollapseCost cost = CollapseCost::Quadric;
   Vec3d eye = Vec3d::Zero();               //!< camera position for CollapseCost::View, model units
   std::size_t quadric_ellipsoids = 0;      //!< return the N vertices with the largest error and their ellipsoids

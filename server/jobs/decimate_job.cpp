@@ -20,7 +20,7 @@ json decimate_schema() {
        {"preserve_boundary", bool_param(d.preserve_boundary, "Keep boundary vertices where they are.")},
        {"placement", enum_param({"optimal", "midpoint", "endpoint"}, "optimal",
                                 "Where a collapsed edge goes: the quadric's minimiser (with a search along the edge when it is singular), the midpoint, or the better end.")},
-       {"prevent_flips", bool_param(d.prevent_flips, "Reject collapses that turn a face by more than 60 degrees.")},
+       {"prevent_flips", bool_param(d.prevent_flips, "Reject collapses that turn a face by more than 60 degrees (about 80 where no other collapse is left).")},
        {"cost", enum_param({"quadric", "view"}, "quadric",
                            "Order of collapses: quadric error, or view-dependent (far from eye and dense first) so detail stays where the camera looks.")},
        {"eye", vec3_param({d.eye.x(), d.eye.y(), d.eye.z()}, "Camera position for cost view, model units.")},

@@ -234,6 +234,18 @@ TEST(Decimate, MessyInputsReachTheTarget) {
 // Clean manifold input is taken as it is; anything else goes through the half-edge mesh's
 // repair first. Each defect here must be seen, or the collapses around it would make the
 // output non-manifold.
+TEST(Decimate, FewFacesLeftRelaxTheTurnBound) {
+  // Where every collapse left would turn a face by more than 60°, the bound relaxes to about
+  // 80° and the decimation goes on: the bunny, with its holes, to 20 faces. (With 60°
+  // throughout it stops at 33.)
+  const Mesh in = io::read_mesh_file(data_path("stanford-bunny.obj"));
+  DecimateOptions o;
+  o.target_faces = 20;
+  const auto r = run(in, o);
+  EXPECT_LE(r.mesh.num_faces(), 24u);
+  EXPECT_NO_THROW(r.mesh.validate());
+}
+
 TEST(Decimate, EveryDefectGoesThroughTheRepair) {
   const Mesh sphere = testing::icosphere(3);
   const Index n = static_cast<Index>(sphere.num_vertices());
