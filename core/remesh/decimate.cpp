@@ -286,7 +286,7 @@ class Decimator {
         if (busy_[c.u] || busy_[c.v]) continue;  // next to a collapse of this pass: the next pass
         Index keep, gone;
         Vec3d pos;
-        double cost;
+        double cost = 0;  // (set wherever target_of succeeds; GCC cannot tell once it is inlined)
         const bool ok = target_of(c.u, c.v, keep, gone, pos, cost) && cost <= max_cost && valid(gone, keep, pos);
         c.u = kInvalidIndex;  // made or refused: dropped until one of its ends changes
         if (!ok) continue;
@@ -626,8 +626,9 @@ class Decimator {
     r.head = r.stop = 0;
   }
 
-  // Where the edge (u, v) collapses to and at what cost; which end stays.
-  bool target_of(Index u, Index v, Index& keep, Index& gone, Vec3d& pos, double& cost) const {
+  // Where the edge (u, v) collapses to and at what cost; which end stays. (Inlined, so that
+  // planning, which needs the cost alone, skips the rest: 3% of the instructions.)
+  [[gnu::always_inline]] bool target_of(Index u, Index v, Index& keep, Index& gone, Vec3d& pos, double& cost) const {
     if (locked_[u] && locked_[v]) return false;
     const Quadric q = Q_[u] + Q_[v];
     if (locked_[u] || locked_[v]) {
