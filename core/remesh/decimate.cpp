@@ -130,13 +130,8 @@ class Decimator {
     BigVector<std::array<Index, 2>> edges;  // each once, lower end first
     if (!load_manifold(tri, rim, edges)) {
       load_repaired(tri, rim);
-      edges.clear();
       slot_.assign(P_.size(), 0);
-      for (Index v = 0; v < P_.size(); ++v) {
-        neighbours(v);
-        for (const Neighbour& n : nb_)
-          if (n.v > v && n.shared <= 2) edges.push_back({v, n.v});
-      }
+      list_edges(edges);
     }
     const std::size_t V = P_.size();
     // Plane quadrics, and constraint planes along the boundary (through the edge,
@@ -200,11 +195,7 @@ class Decimator {
       if (!(max_eye_ > 0)) max_eye_ = 1;
       if (!(max_len_ > 0)) max_len_ = 1;
     }
-    BigVector<Candidate>& order = runs_[0].c;
-    order.reserve(edges.size());
-    for (const auto& [u, v] : edges)
-      if (auto c = candidate(u, v)) order.push_back(*c);
-    sort_by_key(order, spare_);
+    plan(edges);
   }
 
   DecimateResult run(Progress& progress) {
@@ -327,7 +318,9 @@ class Decimator {
       const bool stuck = made == 0 && alive_faces_ > target && (opt_.target_faces || opt_.target_ratio);
       if (!stuck || !opt_.prevent_flips || flip_cos_ == kLooseFlipCos) break;
       flip_cos_ = kLooseFlipCos;
-      plan_all();
+      BigVector<std::array<Index, 2>> edges;
+      list_edges(edges);
+      plan(edges);  // (nothing was made: no new plans wait)
     }
     progress.update("collapse", 1.0);
     DecimateResult r;
@@ -578,22 +571,26 @@ class Decimator {
     }
   }
 
-  // Every edge planned again, as the only run (after the face lists are rebuilt).
-  void plan_all() {
+  // Every edge of the faces, each once, lower end first, from the face lists.
+  void list_edges(BigVector<std::array<Index, 2>>& edges) {
+    edges.clear();
+    for (Index v = 0; v < P_.size(); ++v) {
+      neighbours(v);
+      for (const Neighbour& n : nb_)
+        if (n.v > v && n.shared <= 2) edges.push_back({v, n.v});
+    }
+  }
+
+  // The order from scratch: a plan for each edge, as the only run.
+  void plan(const BigVector<std::array<Index, 2>>& edges) {
     for (Run& r : runs_) {
       r.c.clear();
       r.head = r.stop = 0;
     }
-    fresh_.clear();
-    kept_.clear();
-    gone_.clear();
     BigVector<Candidate>& order = runs_[0].c;
-    for (Index v = 0; v < P_.size(); ++v) {
-      neighbours(v);
-      for (const Neighbour& n : nb_)
-        if (n.v > v && n.shared <= 2)
-          if (auto c = candidate(v, n.v)) order.push_back(*c);
-    }
+    order.reserve(edges.size());
+    for (const auto& [u, v] : edges)
+      if (auto c = candidate(u, v)) order.push_back(*c);
     sort_by_key(order, spare_);
   }
 
