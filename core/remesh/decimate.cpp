@@ -166,18 +166,19 @@ class Decimator {
     seam_.assign(V, 0);
     ref_tex_.assign(has_tex_ ? V : 0, kInvalidIndex);
     ref_col_.assign(has_col_ ? V : 0, kInvalidIndex);
-    for (Index f = 0; f < (has_tex_ || has_col_ ? tri_.size() : 0); ++f)
-      for (int k = 0; k < 3; ++k) {
-        const Index v = tri_[f][k];
-        if (has_tex_) {
-          if (ref_tex_[v] == kInvalidIndex) ref_tex_[v] = tex_[3 * f + k];
-          else if (ref_tex_[v] != tex_[3 * f + k]) seam_[v] = 1;
+    if (has_tex_ || has_col_)
+      for (Index f = 0; f < tri_.size(); ++f)
+        for (int k = 0; k < 3; ++k) {
+          const Index v = tri_[f][k];
+          if (has_tex_) {
+            if (ref_tex_[v] == kInvalidIndex) ref_tex_[v] = tex_[3 * f + k];
+            else if (ref_tex_[v] != tex_[3 * f + k]) seam_[v] = 1;
+          }
+          if (has_col_) {
+            if (ref_col_[v] == kInvalidIndex) ref_col_[v] = col_[3 * f + k];
+            else if (ref_col_[v] != col_[3 * f + k]) seam_[v] = 1;
+          }
         }
-        if (has_col_) {
-          if (ref_col_[v] == kInvalidIndex) ref_col_[v] = col_[3 * f + k];
-          else if (ref_col_[v] != col_[3 * f + k]) seam_[v] = 1;
-        }
-      }
     locked_.assign(V, 0);
     for (Index v = 0; v < V; ++v) locked_[v] = seam_[v] || (opt_.preserve_boundary && boundary_[v]);
     beyond_cache_ = V * (sizeof(Vec3d) + sizeof(Quadric)) > (std::size_t(16) << 20);
