@@ -2,7 +2,8 @@
 //   - parse throughput (MB/s): OBJ against tinyobjloader; PLY and STL (no peer reader in Debian's C++ set)
 //   - half-edge build rate and bytes per triangle
 //   - analysis time per million triangles
-//   - decimation time on a 1.3 M triangle sphere (against the peers: decimate_bench.cpp)
+//   - decimation time on a 1.3 M triangle sphere (against the peers: decimate_bench.cpp), and
+//     the time of the decimate job's report (surface distances both ways)
 //   - Draco GLB size: written by scripts/bench, which also runs the draco_encoder CLI
 // Prints a Markdown table on stdout. Each figure is the best of several repetitions.
 #include <tiny_obj_loader.h>
@@ -16,6 +17,7 @@
 
 #include "bench/timing.h"
 #include "core/analysis/analyze.h"
+#include "core/analysis/distance.h"
 #include "core/mesh/mesh_ops.h"
 #include "core/remesh/decimate.h"
 #include "core/io/mesh_io.h"
@@ -77,8 +79,14 @@ int main(int argc, char** argv) {
     // (Decimation against the peers is bench/decimate_bench.cpp.)
     DecimateOptions o;
     o.target_ratio = 0.1;
-    const double t = best_seconds(1, [&] { decimate(sphere, o, progress); });
+    Mesh out;
+    const double t = best_seconds(1, [&] { out = decimate(sphere, o, progress).mesh; });
     std::printf("| decimate icosphere %.2f M triangles to 10%% | %.2f s (%.2f M input triangles/s) | — | — |\n", mtri, t, mtri / t);
+    // What the decimate job adds for its report: distances between the vertices of each and
+    // the other's surface, both ways.
+    const double t_report = best_seconds(3, [&] { surface_deviation(sphere, out, /*dense=*/false); });
+    std::printf("| decimation report (vertex-sampled Hausdorff and RMS, both ways), icosphere %.2f M triangles and its 10%% | %.2f s | — | — |\n",
+                mtri, t_report);
   }
   return 0;
 }

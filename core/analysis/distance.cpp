@@ -32,32 +32,50 @@ Vec3d closest_point_on_triangle(const Vec3d& p, const Vec3d& a, const Vec3d& b, 
   return a + ab * v + ac * w;
 }
 
-std::vector<std::array<Vec3d, 3>> triangle_soup(const Mesh& mesh) {
-  std::vector<std::array<Vec3d, 3>> tris;
+namespace {
+// The faces fan-triangulated, with their corners' positions (in floats, as a Mesh holds them,
+// or in doubles).
+template <class V>
+std::vector<std::array<V, 3>> soup(const Mesh& mesh) {
+  using S = typename V::Scalar;
+  std::vector<std::array<V, 3>> tris;
   tris.reserve(mesh.corners.size() / 3);
   for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
     auto c = mesh.face(f);
     for (std::size_t i = 1; i + 1 < c.size(); ++i)
-      tris.push_back({mesh.positions[c[0]].cast<double>(), mesh.positions[c[i]].cast<double>(), mesh.positions[c[i + 1]].cast<double>()});
+      tris.push_back({mesh.positions[c[0]].cast<S>(), mesh.positions[c[i]].cast<S>(), mesh.positions[c[i + 1]].cast<S>()});
   }
   return tris;
 }
+}  // namespace
 
-SurfaceDistance::SurfaceDistance(const Mesh& mesh) : tris_(triangle_soup(mesh)) {
+std::vector<std::array<Vec3d, 3>> triangle_soup(const Mesh& mesh) { return soup<Vec3d>(mesh); }
+
+// (The triangles are kept in floats: the same values as the mesh's, in half the memory of
+// doubles, which for a million triangles is 36 MB less to fault in.)
+SurfaceDistance::SurfaceDistance(const Mesh& mesh) : tris_(soup<Vec3f>(mesh)) {
   BoundingBox box;
   for (const auto& t : tris_)
-    for (const Vec3d& q : t) box.add(q);
+    for (const Vec3f& q : t) box.add(q.cast<double>());
   if (tris_.empty()) return;
   const Vec3d ext = box.diagonal().cwiseMax(1e-12);
   // About two triangles per cell along the surface.
   double area = 0;
-  for (const auto& t : tris_) area += 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).norm();
+  for (const auto& t : tris_) {
+    const Vec3d a = t[0].cast<double>(), b = t[1].cast<double>(), c = t[2].cast<double>();
+    area += 0.5 * (b - a).cross(c - a).norm();
+  }
   cell_ = std::max(std::sqrt(std::max(area, 1e-300) / double(tris_.size())) * 1.5, ext.maxCoeff() / 256.0);
+  // And at most about two cells per triangle in the whole box (or 2 M, 8 MB): the surface
+  // fills few of them. (A million triangles asked for 13 M cells before: their zeroing and
+  // first touch took longer than all the queries of a decimation report.)
+  const double budget = std::max(double(1 << 21), 2.0 * double(tris_.size()));
+  const double box_cells = (ext[0] / cell_ + 1) * (ext[1] / cell_ + 1) * (ext[2] / cell_ + 1);
+  if (box_cells > budget) cell_ *= std::cbrt(box_cells / budget);
   origin_ = box.min;
   for (int k = 0; k < 3; ++k) dims_[k] = std::max(1, std::min(1024, static_cast<int>(std::ceil(ext[k] / cell_)) + 1));
   const std::size_t cells = std::size_t(dims_[0]) * dims_[1] * dims_[2];
-  std::vector<std::uint32_t> count(cells + 1, 0);
-  auto cell_range = [&](const std::array<Vec3d, 3>& t, std::array<int, 3>& lo, std::array<int, 3>& hi) {
+  auto cell_range = [&](const std::array<Vec3f, 3>& t, std::array<int, 3>& lo, std::array<int, 3>& hi) {
     for (int k = 0; k < 3; ++k) {
       const double mn = std::min({t[0][k], t[1][k], t[2][k]}), mx = std::max({t[0][k], t[1][k], t[2][k]});
       lo[k] = std::clamp(static_cast<int>((mn - origin_[k]) / cell_), 0, dims_[k] - 1);
@@ -65,22 +83,21 @@ SurfaceDistance::SurfaceDistance(const Mesh& mesh) : tris_(triangle_soup(mesh)) 
     }
   };
   auto index = [&](int x, int y, int z) { return (std::size_t(z) * dims_[1] + y) * dims_[0] + x; };
-  std::array<int, 3> lo, hi;
-  for (const auto& t : tris_) {
+  auto each_cell = [&](const std::array<Vec3f, 3>& t, auto&& f) {
+    std::array<int, 3> lo, hi;
     cell_range(t, lo, hi);
     for (int z = lo[2]; z <= hi[2]; ++z)
       for (int y = lo[1]; y <= hi[1]; ++y)
-        for (int x = lo[0]; x <= hi[0]; ++x) ++count[index(x, y, z) + 1];
-  }
-  for (std::size_t i = 0; i < cells; ++i) count[i + 1] += count[i];
-  cell_start_ = count;
-  cell_tris_.resize(count.back());
-  for (std::uint32_t i = 0; i < tris_.size(); ++i) {
-    cell_range(tris_[i], lo, hi);
-    for (int z = lo[2]; z <= hi[2]; ++z)
-      for (int y = lo[1]; y <= hi[1]; ++y)
-        for (int x = lo[0]; x <= hi[0]; ++x) cell_tris_[count[index(x, y, z)]++] = i;
-  }
+        for (int x = lo[0]; x <= hi[0]; ++x) f(index(x, y, z));
+  };
+  // One array (most cells are empty, and there may be millions): the counts, summed into where
+  // each cell's list ends; then, from the last triangle back, each list filled from its end,
+  // which leaves every cell's start there (and the lists in triangle order).
+  cell_start_.assign(cells + 1, 0);
+  for (const auto& t : tris_) each_cell(t, [&](std::size_t i) { ++cell_start_[i]; });
+  for (std::size_t i = 1; i <= cells; ++i) cell_start_[i] += cell_start_[i - 1];
+  cell_tris_.resize(cell_start_[cells]);
+  for (std::uint32_t i = std::uint32_t(tris_.size()); i-- > 0;) each_cell(tris_[i], [&](std::size_t c) { cell_tris_[--cell_start_[c]] = i; });
 }
 
 double SurfaceDistance::distance(const Vec3d& p) const {
@@ -101,10 +118,22 @@ double SurfaceDistance::distance(const Vec3d& p) const {
   outside = std::sqrt(outside);
   double best = std::numeric_limits<double>::infinity();
   const int max_r = std::max({dims_[0], dims_[1], dims_[2]});
+  // Before shell r, every triangle that touches the block of cells within r − 1 of c was met.
+  // One that was not lies wholly beyond one of the block's faces (on a side where the grid
+  // goes on): at least as far from p as that face. (Only the own cell's faces, for most
+  // points close to the surface: (r − 1) cells alone would ask for the 26 cells around it.)
+  auto beyond_block = [&](int r) {
+    double bound = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 3; ++k) {
+      if (c[k] - (r - 1) > 0) bound = std::min(bound, p[k] - (origin_[k] + (c[k] - r + 1) * cell_));
+      if (c[k] + (r - 1) < dims_[k] - 1) bound = std::min(bound, origin_[k] + (c[k] + r) * cell_ - p[k]);
+    }
+    return bound;
+  };
   for (int r = 0; r <= max_r; ++r) {
     // A triangle met only in shells r and beyond is at least (r - 1) cells away from p (and
     // at least as far as the grid box when p is outside it).
-    if (best <= std::max(outside, (r - 1) * cell_)) break;
+    if (best <= std::max({outside, (r - 1) * cell_, beyond_block(r)})) break;
     // The shell only: whole rows where y or z is on it, else just the row's two ends in x;
     // what lies outside the grid is skipped.
     auto visit = [&](int x, int y, int z) {
@@ -114,7 +143,7 @@ double SurfaceDistance::distance(const Vec3d& p) const {
         if (stamp_[ti] == query_) continue;  // met in another cell already
         stamp_[ti] = query_;
         const auto& t = tris_[ti];
-        best = std::min(best, (closest_point_on_triangle(p, t[0], t[1], t[2]) - p).norm());
+        best = std::min(best, (closest_point_on_triangle(p, t[0].cast<double>(), t[1].cast<double>(), t[2].cast<double>()) - p).norm());
       }
     };
     for (int z = std::max(0, c[2] - r); z <= std::min(dims_[2] - 1, c[2] + r); ++z)

@@ -23,7 +23,7 @@ class SurfaceDistance {
   double distance(const Vec3d& p) const;
 
  private:
-  std::vector<std::array<Vec3d, 3>> tris_;
+  std::vector<std::array<Vec3f, 3>> tris_;
   Vec3d origin_;
   double cell_ = 1;
   std::array<int, 3> dims_{1, 1, 1};

@@ -3,12 +3,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
+#include <random>
 
 #include "core/analysis/curvature.h"
 #include "core/analysis/distance.h"
 #include "core/analysis/measures.h"
 #include "core/io/mesh_io.h"
+#include "core/mesh/mesh_ops.h"
 #include "tests/test_meshes.h"
 
 namespace facet {
@@ -199,6 +202,43 @@ TEST(WindingNumber, DistanceOverTheLeavesNearABoxEqualsTheFullSearch) {
     }
   }
   EXPECT_GT(near, 300);  // most of the 648 points had a triangle within the limit
+}
+
+// SurfaceDistance stops when no triangle it has not met can be nearer; against brute force
+// over every triangle, on the bunny (a grid of about two triangles per cell) and on two small
+// balls far apart (a box mostly empty, where the grid is coarsened to its cell budget):
+// points near the surface, off it, across the box and outside it.
+TEST(SurfaceDistance, EqualsTheFullSearch) {
+  Mesh balls = testing::icosphere(3, 0.01);
+  {
+    const Mesh far = testing::icosphere(3, 0.01);
+    const Index base = static_cast<Index>(balls.positions.size());
+    for (const Vec3f& q : far.positions) balls.positions.push_back(q + Vec3f(1, 1, 1));
+    for (std::size_t f = 0; f < far.num_faces(); ++f) {
+      auto c = far.face(f);
+      balls.add_face({c[0] + base, c[1] + base, c[2] + base});
+    }
+  }
+  for (const Mesh& mesh : {io::read_mesh_file(testing::data_path("bun_zipper.ply")), balls}) {
+    const auto tris = triangle_soup(mesh);
+    const SurfaceDistance grid(mesh);
+    const BoundingBox box = bounding_box(mesh);
+    const Vec3d size = box.max - box.min;
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> u(0, 1), off(-1, 1);
+    std::vector<Vec3d> points;
+    for (std::size_t v = 0; v < mesh.positions.size(); v += mesh.positions.size() / 150) {
+      const Vec3d p = mesh.positions[v].cast<double>();
+      points.push_back(p);                                                       // on it
+      points.push_back(p + 1e-3 * size.norm() * Vec3d(off(rng), off(rng), off(rng)));  // near it
+    }
+    for (int i = 0; i < 150; ++i) points.push_back(box.min + (Vec3d(u(rng), u(rng), u(rng)) * 1.6 - Vec3d::Constant(0.3)).cwiseProduct(size));
+    for (const Vec3d& p : points) {
+      double brute = std::numeric_limits<double>::infinity();
+      for (const auto& t : tris) brute = std::min(brute, (closest_point_on_triangle(p, t[0], t[1], t[2]) - p).norm());
+      ASSERT_EQ(grid.distance(p), brute) << p.transpose();
+    }
+  }
 }
 
 }  // namespace
