@@ -75,17 +75,15 @@ SurfaceDistance::SurfaceDistance(const Mesh& mesh) : tris_(soup<Vec3f>(mesh)) {
   origin_ = box.min;
   for (int k = 0; k < 3; ++k) dims_[k] = std::max(1, std::min(1024, static_cast<int>(std::ceil(ext[k] / cell_)) + 1));
   const std::size_t cells = std::size_t(dims_[0]) * dims_[1] * dims_[2];
-  auto cell_range = [&](const std::array<Vec3f, 3>& t, std::array<int, 3>& lo, std::array<int, 3>& hi) {
+  auto index = [&](int x, int y, int z) { return (std::size_t(z) * dims_[1] + y) * dims_[0] + x; };
+  // f(cell) for each cell that the triangle's bounding box touches.
+  auto each_cell = [&](const std::array<Vec3f, 3>& t, auto&& f) {
+    std::array<int, 3> lo, hi;
     for (int k = 0; k < 3; ++k) {
       const double mn = std::min({t[0][k], t[1][k], t[2][k]}), mx = std::max({t[0][k], t[1][k], t[2][k]});
       lo[k] = std::clamp(static_cast<int>((mn - origin_[k]) / cell_), 0, dims_[k] - 1);
       hi[k] = std::clamp(static_cast<int>((mx - origin_[k]) / cell_), 0, dims_[k] - 1);
     }
-  };
-  auto index = [&](int x, int y, int z) { return (std::size_t(z) * dims_[1] + y) * dims_[0] + x; };
-  auto each_cell = [&](const std::array<Vec3f, 3>& t, auto&& f) {
-    std::array<int, 3> lo, hi;
-    cell_range(t, lo, hi);
     for (int z = lo[2]; z <= hi[2]; ++z)
       for (int y = lo[1]; y <= hi[1]; ++y)
         for (int x = lo[0]; x <= hi[0]; ++x) f(index(x, y, z));
@@ -120,8 +118,9 @@ double SurfaceDistance::distance(const Vec3d& p) const {
   const int max_r = std::max({dims_[0], dims_[1], dims_[2]});
   // Before shell r, every triangle that touches the block of cells within r − 1 of c was met.
   // One that was not lies wholly beyond one of the block's faces (on a side where the grid
-  // goes on): at least as far from p as that face. (Only the own cell's faces, for most
-  // points close to the surface: (r − 1) cells alone would ask for the 26 cells around it.)
+  // goes on): at least as far from p as that face, which is at least r − 1 cells. (For most
+  // points close to the surface, the own cell's faces suffice: (r − 1) cells alone would ask
+  // for the 26 cells around it.)
   auto beyond_block = [&](int r) {
     double bound = std::numeric_limits<double>::infinity();
     for (int k = 0; k < 3; ++k) {
@@ -131,9 +130,9 @@ double SurfaceDistance::distance(const Vec3d& p) const {
     return bound;
   };
   for (int r = 0; r <= max_r; ++r) {
-    // A triangle met only in shells r and beyond is at least (r - 1) cells away from p (and
-    // at least as far as the grid box when p is outside it).
-    if (best <= std::max({outside, (r - 1) * cell_, beyond_block(r)})) break;
+    // Done when no triangle not met yet can be nearer: beyond the block, and beyond the grid
+    // box when p is outside it.
+    if (best <= std::max(outside, beyond_block(r))) break;
     // The shell only: whole rows where y or z is on it, else just the row's two ends in x;
     // what lies outside the grid is skipped.
     auto visit = [&](int x, int y, int z) {
