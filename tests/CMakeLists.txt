@@ -44,6 +44,11 @@ elseif(NOT FACET_SANITIZE)
   message(WARNING "gltf-validator not installed (tests/node): run scripts/install-deps")
 endif()
 
+# scripts/bench puts its tables into bench/RESULTS.md between markers and keeps the notes around them.
+if(NODE AND NOT FACET_SANITIZE)
+  add_test(NAME bench_results_splice COMMAND ${NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/node/splice_results.test.mjs)
+endif()
+
 # Real responses of every route validated against proto/openapi.json (ajv), in node.
 if(NODE AND NOT FACET_SANITIZE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node/node_modules/ajv)
   add_test(NAME openapi_contract COMMAND ${NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/node/openapi.test.mjs)
