@@ -561,16 +561,19 @@ class Decimator {
   // they are first met.
   void neighbours(Index v) {
     nb_.clear();
-    for (Index f : faces(v))
-      for (Index w : tri_[f]) {
-        if (w == v) continue;
-        Index& at = slot_[w];
-        if (at < nb_.size() && nb_[at].v == w) ++nb_[at].shared;
-        else {
-          at = static_cast<Index>(nb_.size());
-          nb_.push_back({w, 1});
-        }
+    for (Index f : faces(v)) meet(v, tri_[f]);
+  }
+  // nb_ takes in the face t of v's.
+  void meet(Index v, const std::array<Index, 3>& t) {
+    for (Index w : t) {
+      if (w == v) continue;
+      Index& at = slot_[w];
+      if (at < nb_.size() && nb_[at].v == w) ++nb_[at].shared;
+      else {
+        at = static_cast<Index>(nb_.size());
+        nb_.push_back({w, 1});
       }
+    }
   }
 
   // Vertices numbered along a Morton curve through their box, faces by their first vertex:
@@ -812,13 +815,33 @@ class Decimator {
   static bool has(const std::array<Index, 3>& t, Index v) { return t[0] == v || t[1] == v || t[2] == v; }
 
   bool valid(Index gone, Index keep, const Vec3d& pos) {
+    // Faces that move must not flip or degenerate; each is checked as its list is walked for
+    // the link condition below (every test must pass, so their order does not matter).
+    moved_.clear();
+    auto moves_well = [&](Index moved, const std::array<Index, 3>& t) {
+      // The face's two other vertices, in order after the moving one.
+      const int at = t[0] == moved ? 0 : t[1] == moved ? 1 : 2;
+      const Index ia = t[(at + 1) % 3], ib = t[(at + 2) % 3];
+      const Vec3d a = P_[ia], b = P_[ib], from = P_[moved];
+      const Vec3d n0 = (a - from).cross(b - from), n1 = (a - pos).cross(b - pos);
+      const double l0 = n0.norm(), l1 = n1.norm();
+      if (!(l1 > 1e-12 * std::max(l0, (a - pos).squaredNorm()))) return false;
+      // Turned by more than 60°. (At about 80°, the bound before, the bench's Hausdorff error
+      // was 28% higher for spot at 1%, 21% for camelhead at 1%, 15% for the big mesh at 1%.)
+      if (opt_.prevent_flips && l0 > 0 && n0.dot(n1) < flip_cos_ * l0 * l1) return false;
+      moved_.push_back({ia, ib, n1 / l1, l0 > 0 ? Vec3d(n0 / l0) : Vec3d::Zero()});
+      return true;
+    };
     // The faces on the edge and the vertices opposite it; keep's ring marked.
     const std::uint32_t stamp = next_stamp();
     Index opp[2], edge[2], n_opp = 0;
     for (Index f : faces(keep)) {
       const auto& t = tri_[f];
       for (Index w : t) mark_[w] = stamp;
-      if (!has(t, gone)) continue;
+      if (!has(t, gone)) {
+        if (!moves_well(keep, t)) return false;
+        continue;
+      }
       if (n_opp == 2) return false;  // a third face on the edge
       edge[n_opp] = f;
       opp[n_opp++] = t[0] ^ t[1] ^ t[2] ^ gone ^ keep;
@@ -827,39 +850,21 @@ class Decimator {
     for (Index k = 0; k < n_opp; ++k) __builtin_prefetch(vface_.data() + vf_[opp[k]].start);  // the collapse edits them
     if (n_opp == 2 && (opp[0] == opp[1] || (boundary_[gone] && boundary_[keep]))) return false;  // twice the same face / would pinch
     if (n_opp == 1) edge[1] = edge[0], opp[1] = opp[0];  // (one face on the edge: the tests below read both)
-    auto on_edge = [&](Index f) { return f == edge[0] || f == edge[1]; };
     // Link condition: the vertices next to both ends are exactly the opposite ones. With the
     // vertices it asks the same of edges: a face (gone, o₁, o₂) and a face (keep, o₁, o₂)
     // would become one face twice (a tetrahedron collapsing).
     bool spans_gone = false;
     for (Index f : faces(gone)) {
-      if (on_edge(f)) continue;
+      if (f == edge[0] || f == edge[1]) continue;
       const auto& t = tri_[f];
       for (Index w : t)
         if (w != gone && mark_[w] == stamp && w != opp[0] && w != opp[1]) return false;
       spans_gone = spans_gone || (n_opp == 2 && has(t, opp[0]) && has(t, opp[1]));
+      if (!moves_well(gone, t)) return false;
     }
     if (spans_gone)
       for (Index f : faces(keep))
         if (has(tri_[f], opp[0]) && has(tri_[f], opp[1])) return false;
-    // Faces that move must not flip or degenerate.
-    moved_.clear();
-    for (Index moved : {gone, keep})
-      for (Index f : faces(moved)) {
-        if (on_edge(f)) continue;
-        const auto& t = tri_[f];
-        // The face's two other vertices, in order after the moving one.
-        const int at = t[0] == moved ? 0 : t[1] == moved ? 1 : 2;
-        const Index ia = t[(at + 1) % 3], ib = t[(at + 2) % 3];
-        const Vec3d a = P_[ia], b = P_[ib], from = P_[moved];
-        const Vec3d n0 = (a - from).cross(b - from), n1 = (a - pos).cross(b - pos);
-        const double l0 = n0.norm(), l1 = n1.norm();
-        if (!(l1 > 1e-12 * std::max(l0, (a - pos).squaredNorm()))) return false;
-        // Turned by more than 60°. (At about 80°, the bound before, the bench's Hausdorff error
-        // was 28% higher for spot at 1%, 21% for camelhead at 1%, 15% for the big mesh at 1%.)
-        if (opt_.prevent_flips && l0 > 0 && n0.dot(n1) < flip_cos_ * l0 * l1) return false;
-        moved_.push_back({ia, ib, n1 / l1, l0 > 0 ? Vec3d(n0 / l0) : Vec3d::Zero()});
-      }
     return !opt_.prevent_flips || folds_ok();
   }
 
@@ -960,8 +965,9 @@ class Decimator {
     if (has_tex_ || has_col_) carry_attributes(gone, keep, pos);
     // The faces on the edge (in both lists) go; gone's others move to keep, whose new list
     // (the two merged, in face order) goes to the end of the storage. Every vertex of these
-    // faces waits for the next pass.
+    // faces waits for the next pass. Keep's neighbours are met on the way (neighbours()).
     merged_.clear();
+    nb_.clear();
     const auto fg = faces(gone), fk = faces(keep);
     for (auto i = fg.begin(), j = fk.begin(); i != fg.end() || j != fk.end();) {
       const bool of_gone = j == fk.end() || (i != fg.end() && *i <= *j);
@@ -989,6 +995,7 @@ class Decimator {
         for (Index& w : tri_[f])
           if (w == gone) w = keep;
       merged_.push_back(f);
+      meet(keep, tri_[f]);
     }
     vf_[gone].count = 0;
     vf_[keep] = {static_cast<Index>(vface_.size()), static_cast<Index>(merged_.size())};
@@ -1002,7 +1009,6 @@ class Decimator {
     // cannot change before the pass ends: every vertex next to keep is busy, so neither their
     // quadrics and positions nor keep's faces change again in this pass. (The view cost's
     // mean edge length may see a later collapse two rings out; it is a heuristic either way.)
-    neighbours(keep);
     ring_.clear();
     for (const Neighbour& n : nb_)
       if (n.shared <= 2) ring_.push_back({std::min(keep, n.v), std::max(keep, n.v)});
