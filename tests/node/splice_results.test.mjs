@@ -81,16 +81,24 @@ test('the command leaves the file as it was on an error, exit 2', () => {
 
 test('every section scripts/bench writes has its pair in bench/RESULTS.md', () => {
   const script = fs.readFileSync(path.join(root, 'scripts/bench'), 'utf8');
-  const names = [...script.matchAll(/\$sections\/([A-Za-z0-9_-]+)\.md|^section ([A-Za-z0-9_-]+) /gm)].map((m) => m[1] ?? m[2]);
-  assert.ok(names.length >= 7, `sections found in scripts/bench: ${names}`);
+  const names = script.match(/^all=\(([^)]*)\)$/m)?.[1].trim().split(/\s+/) ?? [];
+  assert.ok(names.length >= 7, `sections listed in scripts/bench: ${names}`);
+  const written = new Set([...script.matchAll(/\bsection ([A-Za-z0-9_-]+) "/g)].map((m) => m[1]));
+  assert.deepEqual([...written].sort(), [...names].sort(), 'each section listed is written, and only those');
   const results = fs.readFileSync(path.join(root, 'bench/RESULTS.md'), 'utf8');
-  for (const name of new Set(names)) {
+  for (const name of names) {
     const count = (marker) => results.split('\n').filter((l) => l.trim() === marker).length;
     assert.equal(count(`<!-- scripts/bench: ${name} -->`), 1, name);
     assert.equal(count(`<!-- /scripts/bench: ${name} -->`), 1, name);
   }
   // Spliced with placeholder tables, the hand-written text is all still there.
-  const out = splice(results, [...new Set(names)].map((n) => [n, `placeholder ${n}`]));
+  const out = splice(results, names.map((n) => [n, `placeholder ${n}`]));
   for (const note of ['Against the goals of issue 4', 'Against the goals of issue 7', 'Against the goals of issue 8'])
     assert.ok(out.includes(note), note);
+});
+
+test('scripts/bench refuses a section it does not have, before it builds anything', () => {
+  const r = spawnSync('bash', [path.join(root, 'scripts/bench'), 'decimation', 'nosuch'], { encoding: 'utf8' });
+  assert.equal(r.status, 2);
+  assert.match(r.stderr, /no section 'nosuch'/);
 });
