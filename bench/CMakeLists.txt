@@ -38,6 +38,8 @@ add_executable(decimate_bench decimate_bench.cpp)
 target_include_directories(decimate_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(decimate_bench PRIVATE _USE_MATH_DEFINES)
 target_link_libraries(decimate_bench PRIVATE facet_io meshoptimizer::meshoptimizer ${OPENMESH_TOOLS} ${OPENMESH_CORE} CGAL::CGAL)
+# GCC 12 warns inside CGAL's Garland-Heckbert policies (an Eigen 4x4 in its headers): not ours.
+target_compile_options(decimate_bench PRIVATE -Wno-maybe-uninitialized)
 
 # The fluid solver on its own (no packaged peer).
 add_executable(fluid_bench fluid_bench.cpp)
