@@ -10,6 +10,7 @@
 // partner, or twice, leaves it unchanged and exits with status 2.
 import fs from 'node:fs';
 import path from 'node:path';
+import { fileURLToPath } from 'node:url';
 
 const begin = (name) => `<!-- scripts/bench: ${name} -->`;
 const end = (name) => `<!-- /scripts/bench: ${name} -->`;
@@ -56,4 +57,4 @@ function main(argv) {
   return 0;
 }
 
-if (import.meta.url === `file://${path.resolve(process.argv[1] ?? '')}`) process.exitCode = main(process.argv.slice(2));
+if (fileURLToPath(import.meta.url) === path.resolve(process.argv[1] ?? '')) process.exitCode = main(process.argv.slice(2));

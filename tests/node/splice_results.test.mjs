@@ -76,6 +76,13 @@ test('the command leaves the file as it was on an error, exit 2', () => {
   execFileSync(process.execPath, [tool, file, sections]);
   assert.ok(fs.readFileSync(file, 'utf8').includes('| new |'));
   assert.deepEqual(fs.readdirSync(dir).sort(), ['RESULTS.md', 'sections']);  // no temporary left
+  // From a folder whose name has a space (the tool decides whether it was run, not imported).
+  const spaced = path.join(dir, 'a clone');
+  fs.mkdirSync(spaced);
+  fs.copyFileSync(tool, path.join(spaced, 'splice-results.mjs'));
+  fs.writeFileSync(path.join(sections, 'decimation.md'), '| newer |');
+  execFileSync(process.execPath, [path.join(spaced, 'splice-results.mjs'), file, sections]);
+  assert.ok(fs.readFileSync(file, 'utf8').includes('| newer |'));
   fs.rmSync(dir, { recursive: true });
 });
 
