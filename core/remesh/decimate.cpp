@@ -691,8 +691,7 @@ class Decimator {
   // Plans the edges [e, e + n) into `out`, in their order, as candidate() would one by one, but
   // two at a time (Lanes) where the cost is the quadric's: 30% fewer instructions per plan, the
   // same keys to the bit.
-  template <class Out>
-  void plan_edges(const std::array<Index, 2>* e, std::size_t n, Out& out) const {
+  void plan_edges(const std::array<Index, 2>* e, std::size_t n, BigVector<Candidate>& out) const {
     std::size_t i = 0;
 #if defined(__SSE2__)
     if (opt_.placement == Placement::Optimal && opt_.cost == CollapseCost::Quadric)
@@ -702,8 +701,7 @@ class Decimator {
       if (auto c = candidate(e[i][0], e[i][1])) out.push_back(*c);
   }
 #if defined(__SSE2__)
-  template <class Out>
-  void plan_two(const std::array<Index, 2>& e0, const std::array<Index, 2>& e1, Out& out) const {
+  void plan_two(const std::array<Index, 2>& e0, const std::array<Index, 2>& e1, BigVector<Candidate>& out) const {
     const Quadric &a0 = Q_[e0[0]], &b0 = Q_[e0[1]], &a1 = Q_[e1[0]], &b1 = Q_[e1[1]];
     Lanes q[10], pu[3], pv[3];
     for (int k = 0; k < 10; ++k) q[k] = Lanes::of(a0.q[k], a1.q[k]) + Lanes::of(b0.q[k], b1.q[k]);
