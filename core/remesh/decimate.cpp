@@ -727,14 +727,13 @@ class Decimator {
   }
 #endif
 
-  // Moves the current candidates of [first, last) to its front, in order; returns their end.
-  Candidate* keep_current(Candidate* first, Candidate* last) const {
-    Candidate* w = first;
+  // Copies the current candidates of [first, last) to out, in order; returns their end.
+  Candidate* keep_current_to(const Candidate* first, const Candidate* last, Candidate* out) const {
     for (; first != last; ++first) {
-      *w = *first;
-      w += is_current(*first);
+      *out = *first;
+      out += is_current(*first);
     }
-    return w;
+    return out;
   }
 
   // r ← r's current candidates merged with the sorted [first, last), all current (after them
@@ -742,16 +741,18 @@ class Decimator {
   // collapse is busy for the rest of its pass, and so is the newer run just after they join it.)
   void merge(Run& r, const Candidate* first, const Candidate* last) {
     const Candidate* a = r.c.data() + r.head;
-    const Candidate* const a_end = keep_current(r.c.data() + r.head, r.c.data() + r.c.size());
-    spare_.resize(std::size_t(a_end - a) + std::size_t(last - first));
+    const Candidate* const a_end = r.c.data() + r.c.size();
+    spare_.resize(std::size_t(a_end - a) + std::size_t(last - first));  // (at most)
     Candidate* out = spare_.data();
-    while (a != a_end && first != last) {
+    while (a != a_end && first != last) {  // r's candidates that are not current are passed over
       const bool take = first->key < a->key;
-      *out++ = *(take ? first : a);
+      *out = *(take ? first : a);
+      out += take | is_current(*a);
       first += take;
       a += !take;
     }
-    std::copy(first, last, std::copy(a, a_end, out));
+    out = std::copy(first, last, keep_current_to(a, a_end, out));
+    spare_.resize(std::size_t(out - spare_.data()));
     r.c.swap(spare_);
     r.head = r.stop = 0;
   }
