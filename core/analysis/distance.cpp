@@ -98,8 +98,13 @@ SurfaceDistance::SurfaceDistance(const Mesh& mesh) : tris_(soup<Vec3f>(mesh)) {
   for (std::uint32_t i = std::uint32_t(tris_.size()); i-- > 0;) each_cell(tris_[i], [&](std::size_t c) { cell_tris_[--cell_start_[c]] = i; });
 }
 
-double SurfaceDistance::distance(const Vec3d& p) const {
-  if (tris_.empty()) return std::numeric_limits<double>::infinity();
+SurfaceDistance::Nearest SurfaceDistance::nearest(const Vec3d& p) const { return search<true>(p); }
+double SurfaceDistance::distance(const Vec3d& p) const { return search<false>(p).distance; }
+
+template <bool kWhich>
+SurfaceDistance::Nearest SurfaceDistance::search(const Vec3d& p) const {
+  Nearest best;
+  if (tris_.empty()) return best;
   if (stamp_.size() != tris_.size() || ++query_ == 0) {
     stamp_.assign(tris_.size(), 0);
     query_ = 1;
@@ -114,7 +119,6 @@ double SurfaceDistance::distance(const Vec3d& p) const {
     if (p[k] > hi) outside += (p[k] - hi) * (p[k] - hi);
   }
   outside = std::sqrt(outside);
-  double best = std::numeric_limits<double>::infinity();
   const int max_r = std::max({dims_[0], dims_[1], dims_[2]});
   // Before shell r, every triangle that touches the block of cells within r − 1 of c was met.
   // One that was not lies wholly beyond one of the block's faces (on a side where the grid
@@ -132,7 +136,7 @@ double SurfaceDistance::distance(const Vec3d& p) const {
   for (int r = 0; r <= max_r; ++r) {
     // Done when no triangle not met yet can be nearer: beyond the block, and beyond the grid
     // box when p is outside it.
-    if (best <= std::max(outside, beyond_block(r))) break;
+    if (best.distance <= std::max(outside, beyond_block(r))) break;
     // The shell only: whole rows where y or z is on it, else just the row's two ends in x;
     // what lies outside the grid is skipped.
     auto visit = [&](int x, int y, int z) {
@@ -142,7 +146,12 @@ double SurfaceDistance::distance(const Vec3d& p) const {
         if (stamp_[ti] == query_) continue;  // met in another cell already
         stamp_[ti] = query_;
         const auto& t = tris_[ti];
-        best = std::min(best, (closest_point_on_triangle(p, t[0].cast<double>(), t[1].cast<double>(), t[2].cast<double>()) - p).norm());
+        const double d = (closest_point_on_triangle(p, t[0].cast<double>(), t[1].cast<double>(), t[2].cast<double>()) - p).norm();
+        if constexpr (kWhich) {
+          if (d < best.distance) best = {d, ti};
+        } else {
+          best.distance = std::min(best.distance, d);
+        }
       }
     };
     for (int z = std::max(0, c[2] - r); z <= std::min(dims_[2] - 1, c[2] + r); ++z)

@@ -2,6 +2,7 @@
 // Distances between surfaces: the closest point on a triangle mesh to a query point, with a
 // uniform grid over the triangles, and a sampled symmetric Hausdorff / RMS distance.
 
+#include <cstdint>
 #include <limits>
 #include <vector>
 
@@ -19,10 +20,19 @@ class SurfaceDistance {
  public:
   //! Indexes the faces of `mesh` (polygons are fan-triangulated).
   explicit SurfaceDistance(const Mesh& mesh);
-  //! Unsigned distance from p to the surface (one thread at a time).
+  struct Nearest {
+    double distance = std::numeric_limits<double>::infinity();
+    std::uint32_t triangle = UINT32_MAX;  //!< its index in triangle_soup(mesh); UINT32_MAX without triangles
+  };
+  //! The triangle nearest to p, and the distance to it (one thread at a time). Of triangles
+  //! equally near, the first met.
+  Nearest nearest(const Vec3d& p) const;
+  //! Unsigned distance from p to the surface: nearest(p).distance.
   double distance(const Vec3d& p) const;
 
  private:
+  template <bool kWhich>  // whether it tracks which triangle (the distance alone is faster)
+  Nearest search(const Vec3d& p) const;
   std::vector<std::array<Vec3f, 3>> tris_;
   Vec3d origin_;
   double cell_ = 1;

@@ -207,7 +207,8 @@ TEST(WindingNumber, DistanceOverTheLeavesNearABoxEqualsTheFullSearch) {
 // SurfaceDistance stops when no triangle it has not met can be nearer; against brute force
 // over every triangle, on the bunny (a grid of about two triangles per cell) and on two small
 // balls far apart (a box mostly empty, where the grid is coarsened to its cell budget):
-// points near the surface, off it, across the box and outside it.
+// points near the surface, off it, across the box and outside it. The nearest triangle it
+// names is at that distance.
 TEST(SurfaceDistance, EqualsTheFullSearch) {
   Mesh balls = testing::icosphere(3, 0.01);
   {
@@ -237,6 +238,11 @@ TEST(SurfaceDistance, EqualsTheFullSearch) {
       double brute = std::numeric_limits<double>::infinity();
       for (const auto& t : tris) brute = std::min(brute, (closest_point_on_triangle(p, t[0], t[1], t[2]) - p).norm());
       ASSERT_EQ(grid.distance(p), brute) << p.transpose();
+      // And the triangle it names is one at that distance.
+      const auto nearest = grid.nearest(p);
+      ASSERT_LT(nearest.triangle, tris.size());
+      const auto& t = tris[nearest.triangle];
+      EXPECT_EQ((closest_point_on_triangle(p, t[0], t[1], t[2]) - p).norm(), brute) << p.transpose();
     }
   }
 }

@@ -48,24 +48,16 @@ double min_dihedral_dot(const Mesh& m) {
 
 // Output faces whose normal disagrees with the input face nearest to their centroid.
 std::size_t flipped_faces(const Mesh& in, const Mesh& out) {
-  const Mesh ti = triangulate(in);
+  const Mesh ti = triangulate(in);  // (so that the nearest triangle is a face of ti)
+  const SurfaceDistance near(ti);
   std::size_t flipped = 0;
   for (std::size_t f = 0; f < out.num_faces(); ++f) {
     auto c = out.face(f);
     const Vec3d a = out.positions[c[0]].cast<double>(), b = out.positions[c[1]].cast<double>(), d = out.positions[c[2]].cast<double>();
-    const Vec3d n = (b - a).cross(d - a), centroid = (a + b + d) / 3;
-    double best = INFINITY;
-    Vec3d nearest = Vec3d::Zero();
-    for (std::size_t g = 0; g < ti.num_faces(); ++g) {
-      auto e = ti.face(g);
-      const Vec3d p = ti.positions[e[0]].cast<double>(), q = ti.positions[e[1]].cast<double>(), r = ti.positions[e[2]].cast<double>();
-      const double dist = (closest_point_on_triangle(centroid, p, q, r) - centroid).norm();
-      if (dist < best) {
-        best = dist;
-        nearest = (q - p).cross(r - p);
-      }
-    }
-    if (n.dot(nearest) < 0) ++flipped;
+    const Vec3d n = (b - a).cross(d - a);
+    auto e = ti.face(near.nearest((a + b + d) / 3).triangle);
+    const Vec3d p = ti.positions[e[0]].cast<double>(), q = ti.positions[e[1]].cast<double>(), r = ti.positions[e[2]].cast<double>();
+    if (n.dot((q - p).cross(r - p)) < 0) ++flipped;
   }
   return flipped;
 }
