@@ -9,7 +9,9 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/io/mesh_io.h"
@@ -391,6 +393,40 @@ int cmd_fluid(Args a) {
   return execute(doc, a.positional[0], std::filesystem::path(a.positional[0]).parent_path(), a, false);
 }
 
+// A job type's parameters, one line each: name, default, description.
+void print_params(const jobs::JobType& t) {
+  for (auto it = t.schema["properties"].begin(); it != t.schema["properties"].end(); ++it)
+    std::printf("    %-18s default %-9s %s\n", it.key().c_str(),
+                it.value().contains("default") ? it.value()["default"].dump().c_str() : "(none)",
+                it.value()["description"].get<std::string>().c_str());
+}
+
+// `facet CMD --help`: CMD's lines of the usage, the common options, and where CMD runs a job
+// type, that job's parameters. False for an unknown CMD.
+bool print_command_help(const std::string& cmd) {
+  std::string lines;
+  bool in = false;
+  for (std::size_t at = 0, end; at < std::strlen(kUsage); at = end + 1) {
+    end = std::string_view(kUsage).find('\n', at);
+    const std::string_view line = std::string_view(kUsage).substr(at, end - at);
+    if (line.starts_with("  facet ")) in = line.substr(8).starts_with(cmd + " ") || line.substr(8) == cmd;
+    else if (line.empty() || !line.starts_with("  ")) in = false;
+    if (in) lines.append(line).append("\n");
+  }
+  if (lines.empty()) return false;
+  std::printf("usage:\n%s\nOptions: --quiet (no progress bar), -h/--help.\n", lines.c_str());
+  static const std::map<std::string, std::string> kJobOf = {{"info", "analyze"},         {"convert", "convert"}, {"decimate", "decimate"},
+                                                            {"subdivide", "subdivide"},   {"curve", "curve"},     {"implicit", "implicit"},
+                                                            {"levelset", "levelset"},     {"fluid", "fluid"}};
+  if (const auto job = kJobOf.find(cmd); job != kJobOf.end())
+    for (const auto& t : jobs::JobRegistry::builtin().types())
+      if (t.name == job->second) {
+        std::printf("\nParameters of the %s job (as in facet run JOB.json; the flags above set some of them):\n", t.name.c_str());
+        print_params(t);
+      }
+  return true;
+}
+
 int cmd_job_types(const Args& a) {
   const auto& types = jobs::JobRegistry::builtin().types();
   if (a.json) {
@@ -402,10 +438,7 @@ int cmd_job_types(const Args& a) {
   }
   for (const auto& t : types) {
     std::printf("%-10s %s\n", t.name.c_str(), t.summary.c_str());
-    for (auto it = t.schema["properties"].begin(); it != t.schema["properties"].end(); ++it)
-      std::printf("    %-18s default %-9s %s\n", it.key().c_str(),
-                  it.value().contains("default") ? it.value()["default"].dump().c_str() : "(none)",
-                  it.value()["description"].get<std::string>().c_str());
+    print_params(t);
   }
   return 0;
 }
@@ -428,6 +461,11 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (cmd == "serve") return serve_main(argc, argv);
+    static const std::set<std::string> kCommands = {"run", "info", "convert", "decimate", "subdivide", "curve",
+                                                    "implicit", "levelset", "fluid", "job-types"};
+    if (!kCommands.count(cmd)) throw UsageError("unknown command '" + cmd + "' (try facet --help)");
+    for (int i = 2; i < argc; ++i)
+      if ((std::strcmp(argv[i], "-h") == 0 || std::strcmp(argv[i], "--help") == 0) && print_command_help(cmd)) return 0;
     const Args a = parse_args(argc, argv, 2);
     if (cmd == "run") return cmd_run(a);
     if (cmd == "info") return cmd_info(a);
@@ -438,8 +476,7 @@ int main(int argc, char** argv) {
     if (cmd == "implicit") return cmd_implicit(a);
     if (cmd == "levelset") return cmd_levelset(a);
     if (cmd == "fluid") return cmd_fluid(a);
-    if (cmd == "job-types") return cmd_job_types(a);
-    throw UsageError("unknown command '" + cmd + "' (try facet --help)");
+    return cmd_job_types(a);  // (the last of kCommands)
   } catch (const Cancelled&) {
     std::fprintf(stderr, "\nfacet: cancelled\n");
     return 130;

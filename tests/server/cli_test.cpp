@@ -390,6 +390,18 @@ TEST(Cli, UsageAndJobErrors) {
   const std::string no_mesh = write_temp("no_mesh.json", R"({"type": "analyze"})");
   expect_bad(run("run " + no_mesh), "/input/mesh: is required");
   EXPECT_EQ(run("--help").status, 0);
+  expect_bad(run("frobnicate --help"), "unknown command 'frobnicate'");
+  // Each command's own help: its usage lines, and the parameters of the job it runs.
+  const CliRun help = run("decimate --help");
+  EXPECT_EQ(help.status, 0) << help.err;
+  EXPECT_NE(help.out.find("facet decimate IN OUT (--ratio R"), std::string::npos) << help.out;
+  EXPECT_NE(help.out.find("quadric_ellipsoids"), std::string::npos) << help.out;
+  EXPECT_EQ(help.out.find("facet subdivide"), std::string::npos) << help.out;
+  for (const char* cmd : {"run", "info", "convert", "subdivide", "curve", "implicit", "levelset", "fluid", "job-types"}) {
+    const CliRun h = run(std::string(cmd) + " -h");
+    EXPECT_EQ(h.status, 0) << cmd << ": " << h.err;
+    EXPECT_NE(h.out.find(std::string("facet ") + cmd), std::string::npos) << cmd << ": " << h.out;
+  }
 }
 
 }  // namespace
