@@ -404,17 +404,20 @@ void print_params(const jobs::JobType& t) {
 // `facet CMD --help`: CMD's lines of the usage, the common options, and where CMD runs a job
 // type, that job's parameters. False for an unknown CMD.
 bool print_command_help(const std::string& cmd) {
-  std::string lines;
+  const std::string_view usage(kUsage);
+  std::string lines, options;
   bool in = false;
-  for (std::size_t at = 0, end; at < std::strlen(kUsage); at = end + 1) {
-    end = std::string_view(kUsage).find('\n', at);
-    const std::string_view line = std::string_view(kUsage).substr(at, end - at);
+  for (std::size_t at = 0; at < usage.size();) {
+    const std::size_t end = std::min(usage.find('\n', at), usage.size());
+    const std::string_view line = usage.substr(at, end - at);
+    at = end + 1;
     if (line.starts_with("  facet ")) in = line.substr(8).starts_with(cmd + " ") || line.substr(8) == cmd;
-    else if (line.empty() || !line.starts_with("  ")) in = false;
+    else if (!line.starts_with("  ")) in = false;
     if (in) lines.append(line).append("\n");
+    if (line.starts_with("Options:")) options = line;
   }
   if (lines.empty()) return false;
-  std::printf("usage:\n%s\nOptions: --quiet (no progress bar), -h/--help.\n", lines.c_str());
+  std::printf("usage:\n%s\n%s\n", lines.c_str(), options.c_str());
   static const std::map<std::string, std::string> kJobOf = {{"info", "analyze"},         {"convert", "convert"}, {"decimate", "decimate"},
                                                             {"subdivide", "subdivide"},   {"curve", "curve"},     {"implicit", "implicit"},
                                                             {"levelset", "levelset"},     {"fluid", "fluid"}};
