@@ -1,5 +1,6 @@
 #include "server/cli/cli.h"
 
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -9,7 +10,6 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
-#include <set>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -285,7 +285,7 @@ int execute(const json& doc, const std::string& source, const std::filesystem::p
 
 
 
-int cmd_info(const Args& a) {
+int cmd_info(Args a) {
   if (a.positional.size() != 1) throw UsageError("info needs one MESH");
   return execute({{"type", "analyze"}, {"input", {{"mesh", a.positional[0]}}}}, "info", ".", a, true);
 }
@@ -341,7 +341,7 @@ json read_spec(const std::string& path, const std::string& type) {
   return {{"type", type}, {"params", std::move(doc)}};
 }
 
-int cmd_run(const Args& a) {
+int cmd_run(Args a) {
   if (a.positional.size() != 1) throw UsageError("run needs one JOB.json");
   const std::string& path = a.positional[0];
   return execute(read_json(path), path, std::filesystem::path(path).parent_path(), a, false);
@@ -401,36 +401,7 @@ void print_params(const jobs::JobType& t) {
                 it.value()["description"].get<std::string>().c_str());
 }
 
-// `facet CMD --help`: CMD's lines of the usage, the common options, and where CMD runs a job
-// type, that job's parameters. False for an unknown CMD.
-bool print_command_help(const std::string& cmd) {
-  const std::string_view usage(kUsage);
-  std::string lines, options;
-  bool in = false;
-  for (std::size_t at = 0; at < usage.size();) {
-    const std::size_t end = std::min(usage.find('\n', at), usage.size());
-    const std::string_view line = usage.substr(at, end - at);
-    at = end + 1;
-    if (line.starts_with("  facet ")) in = line.substr(8).starts_with(cmd + " ") || line.substr(8) == cmd;
-    else if (!line.starts_with("  ")) in = false;
-    if (in) lines.append(line).append("\n");
-    if (line.starts_with("Options:")) options = line;
-  }
-  if (lines.empty()) return false;
-  std::printf("usage:\n%s\n%s\n", lines.c_str(), options.c_str());
-  static const std::map<std::string, std::string> kJobOf = {{"info", "analyze"},         {"convert", "convert"}, {"decimate", "decimate"},
-                                                            {"subdivide", "subdivide"},   {"curve", "curve"},     {"implicit", "implicit"},
-                                                            {"levelset", "levelset"},     {"fluid", "fluid"}};
-  if (const auto job = kJobOf.find(cmd); job != kJobOf.end())
-    for (const auto& t : jobs::JobRegistry::builtin().types())
-      if (t.name == job->second) {
-        std::printf("\nParameters of the %s job (as in facet run JOB.json; the flags above set some of them):\n", t.name.c_str());
-        print_params(t);
-      }
-  return true;
-}
-
-int cmd_job_types(const Args& a) {
+int cmd_job_types(Args a) {
   const auto& types = jobs::JobRegistry::builtin().types();
   if (a.json) {
     json out = json::array();
@@ -445,6 +416,49 @@ int cmd_job_types(const Args& a) {
   }
   return 0;
 }
+
+// `facet CMD --help`: CMD's lines of the usage, the common options, and where CMD runs a job
+// type, that job's parameters.
+void print_command_help(const std::string& cmd, const char* job) {
+  const std::string_view usage(kUsage);
+  std::string lines, options;
+  bool in = false;
+  for (std::size_t at = 0; at < usage.size();) {
+    const std::size_t end = std::min(usage.find('\n', at), usage.size());
+    const std::string_view line = usage.substr(at, end - at);
+    at = end + 1;
+    if (line.starts_with("  facet ")) in = line.substr(8).starts_with(cmd + " ") || line.substr(8) == cmd;
+    else if (!line.starts_with("  ")) in = false;
+    if (in) lines.append(line).append("\n");
+    if (line.starts_with("Options:")) options = line;
+  }
+  std::printf("usage:\n%s\n%s\n", lines.c_str(), options.c_str());
+  if (job)
+    for (const auto& t : jobs::JobRegistry::builtin().types())
+      if (t.name == job) {
+        std::printf("\nParameters of the %s job (as in facet run JOB.json; the flags above set some of them):\n", t.name.c_str());
+        print_params(t);
+      }
+}
+
+// The commands after `serve`: each with the job type it runs, if one.
+struct Command {
+  const char* name;
+  int (*run)(Args);
+  const char* job;
+};
+constexpr Command kCommands[] = {
+    {"run", cmd_run, nullptr},
+    {"info", cmd_info, "analyze"},
+    {"convert", cmd_convert, "convert"},
+    {"decimate", cmd_decimate, "decimate"},
+    {"subdivide", cmd_subdivide, "subdivide"},
+    {"curve", cmd_curve, "curve"},
+    {"implicit", cmd_implicit, "implicit"},
+    {"levelset", cmd_levelset, "levelset"},
+    {"fluid", cmd_fluid, "fluid"},
+    {"job-types", cmd_job_types, nullptr},
+};
 
 }  // namespace
 
@@ -464,22 +478,14 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (cmd == "serve") return serve_main(argc, argv);
-    static const std::set<std::string> kCommands = {"run", "info", "convert", "decimate", "subdivide", "curve",
-                                                    "implicit", "levelset", "fluid", "job-types"};
-    if (!kCommands.count(cmd)) throw UsageError("unknown command '" + cmd + "' (try facet --help)");
+    const auto command = std::find_if(std::begin(kCommands), std::end(kCommands), [&](const Command& c) { return cmd == c.name; });
+    if (command == std::end(kCommands)) throw UsageError("unknown command '" + cmd + "' (try facet --help)");
     for (int i = 2; i < argc; ++i)
-      if ((std::strcmp(argv[i], "-h") == 0 || std::strcmp(argv[i], "--help") == 0) && print_command_help(cmd)) return 0;
-    const Args a = parse_args(argc, argv, 2);
-    if (cmd == "run") return cmd_run(a);
-    if (cmd == "info") return cmd_info(a);
-    if (cmd == "convert") return cmd_convert(a);
-    if (cmd == "decimate") return cmd_decimate(a);
-    if (cmd == "subdivide") return cmd_subdivide(a);
-    if (cmd == "curve") return cmd_curve(a);
-    if (cmd == "implicit") return cmd_implicit(a);
-    if (cmd == "levelset") return cmd_levelset(a);
-    if (cmd == "fluid") return cmd_fluid(a);
-    return cmd_job_types(a);  // (the last of kCommands)
+      if (std::strcmp(argv[i], "-h") == 0 || std::strcmp(argv[i], "--help") == 0) {
+        print_command_help(cmd, command->job);
+        return 0;
+      }
+    return command->run(parse_args(argc, argv, 2));
   } catch (const Cancelled&) {
     std::fprintf(stderr, "\nfacet: cancelled\n");
     return 130;
