@@ -964,9 +964,12 @@ class Decimator {
     if (has_tex_ || has_col_) carry_attributes(gone, keep, pos);
     // The faces on the edge (in both lists) go; gone's others move to keep, whose new list
     // (the two merged, in face order) goes to the end of the storage. Every vertex of these
-    // faces waits for the next pass. Keep's neighbours are met on the way (neighbours()).
+    // faces waits for the next pass. Keep's edges are met on the way, each once (the mesh is a
+    // manifold, so each is in at most two faces), in the order neighbours() would meet them.
     merged_.clear();
-    nb_.clear();
+    ring_.clear();
+    const std::uint32_t met = next_stamp();
+    mark_[keep] = met;
     const auto fg = faces(gone), fk = faces(keep);
     for (auto i = fg.begin(), j = fk.begin(); i != fg.end() || j != fk.end();) {
       const bool of_gone = j == fk.end() || (i != fg.end() && *i <= *j);
@@ -994,7 +997,11 @@ class Decimator {
         for (Index& w : tri_[f])
           if (w == gone) w = keep;
       merged_.push_back(f);
-      meet(keep, tri_[f]);
+      for (Index w : tri_[f])
+        if (mark_[w] != met) {
+          mark_[w] = met;
+          ring_.push_back({std::min(keep, w), std::max(keep, w)});
+        }
     }
     vf_[gone].count = 0;
     vf_[keep] = {static_cast<Index>(vface_.size()), static_cast<Index>(merged_.size())};
@@ -1008,9 +1015,6 @@ class Decimator {
     // cannot change before the pass ends: every vertex next to keep is busy, so neither their
     // quadrics and positions nor keep's faces change again in this pass. (The view cost's
     // mean edge length may see a later collapse two rings out; it is a heuristic either way.)
-    ring_.clear();
-    for (const Neighbour& n : nb_)
-      if (n.shared <= 2) ring_.push_back({std::min(keep, n.v), std::max(keep, n.v)});
     plan_edges(ring_.data(), ring_.size(), fresh_);
   }
 
