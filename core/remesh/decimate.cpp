@@ -966,11 +966,14 @@ class Decimator {
     // (the two merged, in face order) goes to the end of the storage. Every vertex of these
     // faces waits for the next pass. Keep's edges are met on the way, each once (the mesh is a
     // manifold, so each is in at most two faces), in the order neighbours() would meet them.
-    merged_.clear();
     ring_.clear();
     const std::uint32_t met = next_stamp();
     mark_[keep] = met;
-    const auto fg = faces(gone), fk = faces(keep);
+    const std::size_t start = vface_.size(), most = vf_[gone].count + vf_[keep].count;
+    if (vface_.capacity() < start + most) vface_.reserve(std::max(start + most, 2 * vface_.capacity()));
+    vface_.resize(start + most);
+    Index* merged = vface_.data() + start;
+    const auto fg = faces(gone), fk = faces(keep);  // (after the storage has grown)
     for (auto i = fg.begin(), j = fk.begin(); i != fg.end() || j != fk.end();) {
       const bool of_gone = j == fk.end() || (i != fg.end() && *i <= *j);
       const bool of_keep = i == fg.end() || (j != fk.end() && *j <= *i);
@@ -996,7 +999,7 @@ class Decimator {
       if (of_gone)
         for (Index& w : tri_[f])
           if (w == gone) w = keep;
-      merged_.push_back(f);
+      *merged++ = f;
       for (Index w : tri_[f])
         if (mark_[w] != met) {
           mark_[w] = met;
@@ -1004,8 +1007,8 @@ class Decimator {
         }
     }
     vf_[gone].count = 0;
-    vf_[keep] = {static_cast<Index>(vface_.size()), static_cast<Index>(merged_.size())};
-    vface_.insert(vface_.end(), merged_.begin(), merged_.end());
+    vf_[keep] = {static_cast<Index>(start), static_cast<Index>(merged - (vface_.data() + start))};
+    vface_.resize(start + vf_[keep].count);
     P_[keep] = pos;
     Q_[keep] += Q_[gone];
     boundary_[keep] = boundary_[keep] || boundary_[gone];
@@ -1140,7 +1143,7 @@ class Decimator {
   bool beyond_cache_ = false;                // positions and quadrics over 16 MiB: prefetch deeper
   std::vector<std::uint8_t> busy_;           // vertices next to a collapse of this pass (small: in cache)
   BigVector<std::uint32_t> changed_;         // per vertex: the last pass that moved or removed it
-  std::vector<Index> kept_, gone_, merged_;  // this pass's kept and removed vertices; scratch
+  std::vector<Index> kept_, gone_;           // this pass's kept and removed vertices
   struct Neighbour {
     Index v;
     int shared;  // faces
