@@ -817,7 +817,7 @@ class Decimator {
     // Faces that move must not flip or degenerate; each is checked as its list is walked for
     // the link condition below (every test must pass, so their order does not matter).
     moved_.clear();
-    auto moves_well = [&](Index moved, const std::array<Index, 3>& t) {
+    auto moves_well = [&](Index moved, const std::array<Index, 3>& t) __attribute__((always_inline)) {  // (1-2% where called)
       // The face's two other vertices, in order after the moving one.
       const int at = t[0] == moved ? 0 : t[1] == moved ? 1 : 2;
       const Index ia = t[(at + 1) % 3], ib = t[(at + 2) % 3];
@@ -980,10 +980,6 @@ class Decimator {
       const Index f = of_gone ? *i : *j;
       i += of_gone;
       j += of_keep;
-      for (Index w : tri_[f]) {
-        busy_[w] = 1;
-        prefetch(Q_[w]);  // for planning keep's edges below
-      }
       if (of_gone && of_keep) {  // on the edge
         alive_[f] = 0;
         --alive_faces_;
@@ -1003,9 +999,14 @@ class Decimator {
       for (Index w : tri_[f])
         if (mark_[w] != met) {
           mark_[w] = met;
+          busy_[w] = 1;
+          prefetch(Q_[w]);  // for planning keep's edges below
           ring_.push_back({std::min(keep, w), std::max(keep, w)});
         }
     }
+    // Busy: every vertex of these faces. (An opposite vertex is in another of them, or, once
+    // the edge's faces go, in no face at all: nothing can collapse into it.)
+    busy_[gone] = busy_[keep] = 1;
     vf_[gone].count = 0;
     vf_[keep] = {static_cast<Index>(start), static_cast<Index>(merged - (vface_.data() + start))};
     vface_.resize(start + vf_[keep].count);
