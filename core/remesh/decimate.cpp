@@ -643,7 +643,9 @@ class Decimator {
   // dropped where a run is rewritten: where the pass went, and when the new plans join the
   // newer run, or the newer the older (when it has grown to half of it).
   void end_pass(bool replan) {
-    if (!replan || vface_.size() > 6 * alive_faces_ + 1024) build_face_lists();  // (at the end, or half of the storage unused)
+    // At the end, or where the live lists (3 per face) fill less than about a fifth of the storage: a
+    // rebuild walks every face. (At a half, rebuilt about twice as often, the scans took 1-3% more time.)
+    if (!replan || vface_.size() > 14 * alive_faces_ + 1024) build_face_lists();
     if (!replan) return;
     for (Index v : kept_) changed_[v] = pass_;
     for (Index v : gone_) changed_[v] = pass_;
