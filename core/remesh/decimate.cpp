@@ -464,6 +464,7 @@ class Decimator {
     for (Index v = 0; v < P_.size(); ++v) {
       const auto fl = faces(v);
       const std::size_t d = fl.size();
+      if (d == 0) continue;  // in no face (the walk below would start from nothing)
       if (d > kMost) return false;
       for (std::size_t i = 0; i < d; ++i) {
         const auto& t = tri_[fl[i]];
@@ -488,7 +489,7 @@ class Decimator {
         i = l.in;
         ++seen;
       }
-      if (seen != d && d > 0) return false;
+      if (seen != d) return false;
     }
     return true;
   }
@@ -1194,6 +1195,7 @@ DecimateResult decimate(const Mesh& mesh, const DecimateOptions& options, Progre
   if (options.target_ratio && !(*options.target_ratio > 0 && *options.target_ratio <= 1))
     throw InvalidInput("target_ratio must be in (0, 1]");
   if (options.max_error && !(*options.max_error >= 0)) throw InvalidInput("max_error must be at least 0");
+  mesh.validate("decimate input");  // (indices in range, finite values: the fast path trusts them)
   progress.update("prepare", 0.0);
   Decimator d(mesh, options);
   return d.run(progress);

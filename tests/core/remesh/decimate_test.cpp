@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
+#include <random>
 #include <set>
 
 #include "core/analysis/analyze.h"
@@ -352,6 +354,131 @@ TEST(Decimate, PlacementsAndBadOptions) {
   DecimateOptions o;
   o.target_ratio = 0.1;
   EXPECT_THROW(decimate(in, o, cancelled), Cancelled);
+}
+
+// Vertices in no face, one of them at the corner of the box where the Morton order puts it
+// first: the manifold check walked that vertex's empty fan from a face it does not have (a read
+// out of bounds; `facet decimate` crashed on such an OBJ). They are left out of the output.
+TEST(Decimate, VerticesInNoFaceAreLeftOut) {
+  Mesh in = testing::icosphere(3);
+  const std::size_t used = in.num_vertices();
+  for (const Vec3f& p : {Vec3f(-10, -10, -10), Vec3f(0, 0, 0), Vec3f(10, 10, 10)}) in.positions.push_back(p);
+  DecimateOptions o;
+  o.target_ratio = 0.5;
+  const auto r = run(in, o);
+  EXPECT_NO_THROW(r.mesh.validate());
+  EXPECT_LE(std::abs(double(r.mesh.num_faces()) - 0.5 * double(in.num_faces())), 0.01 * 0.5 * double(in.num_faces()) + 2);
+  const auto after = report_of(r.mesh);
+  EXPECT_TRUE(after.closed);
+  EXPECT_TRUE(after.manifold);
+  EXPECT_EQ(after.genus, 0);
+  EXPECT_LT(r.mesh.num_vertices(), used);
+  for (const Vec3f& p : r.mesh.positions) EXPECT_LT(p.norm(), 1.01f) << "a vertex in no face came out";
+}
+
+// Random inputs, from a fixed seed: triangle and polygon soups over a few grid points (so with
+// degenerate, repeated and coincident faces, non-manifold edges and vertices in no face), and
+// jittered grids with holes, some with a face turned or doubled; with random attributes and
+// options. Every output is a valid triangle mesh without degenerate faces, and where the input
+// was a manifold, so is the output, without a face twice. Bad indices and non-finite positions
+// are refused by name.
+TEST(Decimate, RandomInputsKeepTheirPromises) {
+  std::mt19937 rng(20261223);
+  auto U = [&](int a, int b) { return std::uniform_int_distribution<int>(a, b)(rng); };
+  auto R = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  for (int run_no = 0; run_no < 1500; ++run_no) {
+    Mesh m;
+    bool manifold = false;
+    if (U(0, 2) == 0) {
+      const int V = U(3, 40), F = U(1, 120), grid = U(1, 4);
+      for (int v = 0; v < V; ++v) m.positions.push_back(Vec3f(float(U(0, grid)), float(U(0, grid)), float(U(0, grid))) * float(R(0.1, 10)));
+      for (int f = 0; f < F; ++f) {
+        std::vector<Index> c(U(0, 9) == 0 ? U(4, 6) : 3);
+        for (Index& v : c) v = Index(U(0, V - 1));
+        m.add_face(c);
+      }
+    } else {
+      const int W = U(0, 9) == 0 ? U(20, 40) : U(2, 12), H = U(2, 12);
+      const double jitter = U(0, 3) == 0 ? 0.0 : R(0, 0.6);
+      for (int y = 0; y <= H; ++y)
+        for (int x = 0; x <= W; ++x)
+          m.positions.push_back(Vec3f(float(x + R(-jitter, jitter)), float(y + R(-jitter, jitter)), U(0, 5) == 0 ? float(R(-1, 1)) : 0.f));
+      auto id = [&](int x, int y) { return Index(y * (W + 1) + x); };
+      manifold = true;
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+          const int k = U(0, 39);
+          if (k < 3) continue;  // a hole
+          if (k == 3) {         // a square turned against its neighbours
+            manifold = false;
+            m.add_face({id(x, y), id(x + 1, y + 1), id(x + 1, y)});
+            m.add_face({id(x, y), id(x, y + 1), id(x + 1, y + 1)});
+          } else if (k < 10) {
+            m.add_face({id(x, y), id(x + 1, y), id(x + 1, y + 1), id(x, y + 1)});
+          } else {
+            m.add_face({id(x, y), id(x + 1, y), id(x + 1, y + 1)});
+            m.add_face({id(x, y), id(x + 1, y + 1), id(x, y + 1)});
+          }
+        }
+      if (U(0, 5) == 0 || m.num_faces() == 0) {  // a face twice, or one across a hole
+        manifold = manifold && m.num_faces() == 0;
+        m.add_face({id(0, 0), id(1, 0), id(1, 1)});
+      }
+    }
+    switch (U(0, 4)) {
+      case 1:
+        for (std::size_t v = 0; v < m.num_vertices(); ++v) m.texcoords.values.push_back(Vec2f(float(R(0, 1)), float(R(0, 1))));
+        break;
+      case 2:  // per corner, some corners sharing their vertex's value
+        m.texcoords.values.resize(std::max(m.num_corners(), m.num_vertices()));
+        for (auto& t : m.texcoords.values) t = Vec2f(float(R(0, 1)), float(R(0, 1)));
+        for (std::size_t c = 0; c < m.num_corners(); ++c) m.texcoords.indices.push_back(U(0, 1) ? Index(c) : m.corners[c]);
+        break;
+      case 3:
+        for (std::size_t v = 0; v < m.num_vertices(); ++v) m.colors.values.push_back(Vec4f(float(R(0, 1)), float(R(0, 1)), float(R(0, 1)), 1));
+        break;
+    }
+    DecimateOptions o;
+    switch (U(0, 3)) {
+      case 0: o.target_ratio = R(1e-3, 1); break;
+      case 1: o.target_faces = std::size_t(U(0, 50)); break;
+      case 2: o.max_error = R(0, 2); break;
+      default: o.target_ratio = R(0.01, 1), o.max_error = R(0, 1);
+    }
+    o.preserve_boundary = U(0, 3) == 0;
+    o.placement = Placement(U(0, 2));
+    o.prevent_flips = U(0, 4) != 0;
+    if (U(0, 4) == 0) o.cost = CollapseCost::View, o.eye = Vec3d(R(-5, 5), R(-5, 5), R(-5, 5));
+    o.quadric_ellipsoids = U(0, 3) == 0 ? std::size_t(U(1, 5)) : 0;
+    if (U(0, 3) == 0) o.boundary_weight = R(0, 100);
+    const int defect = U(0, 19);
+    if (defect == 0) m.corners[std::size_t(U(0, int(m.num_corners()) - 1))] = Index(m.num_vertices() + U(0, 3));
+    if (defect == 1) m.positions[std::size_t(U(0, int(m.num_vertices()) - 1))].y() = U(0, 1) ? NAN : INFINITY;
+    const std::string what = "run " + std::to_string(run_no);
+    Progress p;
+    if (defect <= 1) {
+      EXPECT_THROW(decimate(m, o, p), InvalidInput) << what;
+      continue;
+    }
+    DecimateResult r;
+    ASSERT_NO_THROW(r = decimate(m, o, p)) << what;
+    ASSERT_NO_THROW(r.mesh.validate()) << what;
+    ASSERT_TRUE(r.mesh.is_triangle_mesh()) << what;
+    EXPECT_EQ(r.mesh.num_faces(), r.report.faces_out) << what;
+    std::set<std::array<Index, 3>> faces;
+    for (std::size_t f = 0; f < r.mesh.num_faces(); ++f) {
+      const auto c = r.mesh.face(f);
+      ASSERT_TRUE(c[0] != c[1] && c[1] != c[2] && c[2] != c[0]) << what << ": a degenerate face";
+      std::array<Index, 3> k{c[0], c[1], c[2]};
+      std::sort(k.begin(), k.end());
+      EXPECT_TRUE(faces.insert(k).second || !manifold) << what << ": a face twice";
+    }
+    if (manifold) {
+      RepairReport repair;
+      HalfedgeMesh::build(r.mesh, &repair);
+      EXPECT_EQ(repair.non_manifold_edges + repair.non_manifold_vertices + repair.inconsistent_edges, 0u) << what;
+    }
+  }
 }
 
 }  // namespace
