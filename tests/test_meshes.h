@@ -4,9 +4,11 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <random>
 #include <string>
 #include <utility>
 
+#include "core/mesh/halfedge_mesh.h"
 #include "core/mesh/mesh.h"
 
 namespace facet::testing {
@@ -103,6 +105,61 @@ inline Mesh torus(double R, double r, int n, int m_, bool triangles = true) {
       }
     }
   return m;
+}
+
+//! A random soup, for the tests that a job takes any input: up to 40 points on a small integer
+//! grid (so faces repeat, coincide and degenerate) and up to 120 faces of 3 (sometimes 4 to 6)
+//! random vertices: non-manifold edges and vertices, vertices in no face.
+inline Mesh random_soup(std::mt19937& rng) {
+  auto U = [&](int a, int b) { return std::uniform_int_distribution<int>(a, b)(rng); };
+  Mesh m;
+  const int V = U(3, 40), F = U(1, 120), grid = U(1, 4);
+  const float scale = std::uniform_real_distribution<float>(0.1f, 10)(rng);
+  for (int v = 0; v < V; ++v) m.positions.push_back(Vec3f(float(U(0, grid)), float(U(0, grid)), float(U(0, grid))) * scale);
+  for (int f = 0; f < F; ++f) {
+    std::vector<Index> c(U(0, 9) == 0 ? U(4, 6) : 3);
+    for (Index& v : c) v = Index(U(0, V - 1));
+    m.add_face(c);
+  }
+  return m;
+}
+
+//! A random grid of jittered points (some lifted off the plane), its squares triangles or
+//! quads, with holes (which may pinch a vertex between two of them), some squares turned against
+//! their neighbours, and now and then a face added twice or across a hole.
+inline Mesh random_grid(std::mt19937& rng) {
+  auto U = [&](int a, int b) { return std::uniform_int_distribution<int>(a, b)(rng); };
+  auto R = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  Mesh m;
+  const int W = U(0, 9) == 0 ? U(20, 40) : U(1, 12), H = U(1, 12);
+  const double jitter = U(0, 3) == 0 ? 0.0 : R(0, 0.6);
+  for (int y = 0; y <= H; ++y)
+    for (int x = 0; x <= W; ++x)
+      m.positions.push_back(Vec3f(float(x + R(-jitter, jitter)), float(y + R(-jitter, jitter)), U(0, 5) == 0 ? float(R(-1, 1)) : 0.f));
+  auto id = [&](int x, int y) { return Index(y * (W + 1) + x); };
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const int k = U(0, 39);
+      if (k < 3) continue;  // a hole
+      if (k == 3) {         // a square turned against its neighbours
+        m.add_face({id(x, y), id(x + 1, y + 1), id(x + 1, y)});
+        m.add_face({id(x, y), id(x, y + 1), id(x + 1, y + 1)});
+      } else if (k < 10) {
+        m.add_face({id(x, y), id(x + 1, y), id(x + 1, y + 1), id(x, y + 1)});
+      } else {
+        m.add_face({id(x, y), id(x + 1, y), id(x + 1, y + 1)});
+        m.add_face({id(x, y), id(x + 1, y + 1), id(x, y + 1)});
+      }
+    }
+  if (U(0, 5) == 0 || m.num_faces() == 0) m.add_face({id(0, 0), id(1, 0), id(1, 1)});
+  return m;
+}
+
+//! Whether m is a manifold as it is: no edge in three faces or turned, no pinched vertex.
+inline bool is_manifold(const Mesh& m) {
+  RepairReport repair;
+  HalfedgeMesh::build(m, &repair);
+  return repair.manifold_input();
 }
 
 }  // namespace facet::testing

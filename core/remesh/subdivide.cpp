@@ -726,11 +726,15 @@ Mesh adaptive_subdivide(const Mesh& input, const AdaptiveOptions& options, Progr
         case ViewRules::SmallOnScreen: ++r.culled_area; break;
       }
     }
-    // Closure: a face with two split edges gets its third split too, which may spread.
-    std::vector<Index> edge_faces(2 * E, kInvalidIndex);
-    for (std::size_t c = 0; c < L.fverts.size(); ++c) {
-      Index* slot = edge_faces.data() + 2 * L.fedges[c];
-      (slot[0] == kInvalidIndex ? slot[0] : slot[1]) = Index(c / 3);
+    // Closure: a face with two split edges gets its third split too, which may spread. (The
+    // faces of each edge, all of them: an edge may have more than two where the input is not
+    // a manifold, and a face left with two split edges would have no point on its third.)
+    std::vector<Index> edge_start(E + 1, 0), edge_faces(L.fverts.size());
+    for (std::size_t c = 0; c < L.fverts.size(); ++c) ++edge_start[L.fedges[c] + 1];
+    for (std::size_t e = 0; e < E; ++e) edge_start[e + 1] += edge_start[e];
+    {
+      std::vector<Index> at(edge_start.begin(), edge_start.end() - 1);
+      for (std::size_t c = 0; c < L.fverts.size(); ++c) edge_faces[at[L.fedges[c]]++] = Index(c / 3);
     }
     auto split_count = [&](std::size_t f) {
       return split[L.fedges[3 * f]] + split[L.fedges[3 * f + 1]] + split[L.fedges[3 * f + 2]];
@@ -746,8 +750,8 @@ Mesh adaptive_subdivide(const Mesh& input, const AdaptiveOptions& options, Progr
         const Index e = L.fedges[3 * f + k];
         if (split[e]) continue;
         split[e] = 1;
-        for (int s = 0; s < 2; ++s)
-          if (edge_faces[2 * e + s] != kInvalidIndex && edge_faces[2 * e + s] != f) work.push_back(edge_faces[2 * e + s]);
+        for (Index i = edge_start[e]; i < edge_start[e + 1]; ++i)
+          if (edge_faces[i] != f) work.push_back(edge_faces[i]);
       }
     }
     progress.check();

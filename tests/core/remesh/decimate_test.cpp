@@ -387,44 +387,8 @@ TEST(Decimate, RandomInputsKeepTheirPromises) {
   auto U = [&](int a, int b) { return std::uniform_int_distribution<int>(a, b)(rng); };
   auto R = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
   for (int run_no = 0; run_no < 1500; ++run_no) {
-    Mesh m;
-    bool manifold = false;
-    if (U(0, 2) == 0) {
-      const int V = U(3, 40), F = U(1, 120), grid = U(1, 4);
-      for (int v = 0; v < V; ++v) m.positions.push_back(Vec3f(float(U(0, grid)), float(U(0, grid)), float(U(0, grid))) * float(R(0.1, 10)));
-      for (int f = 0; f < F; ++f) {
-        std::vector<Index> c(U(0, 9) == 0 ? U(4, 6) : 3);
-        for (Index& v : c) v = Index(U(0, V - 1));
-        m.add_face(c);
-      }
-    } else {
-      const int W = U(0, 9) == 0 ? U(20, 40) : U(2, 12), H = U(2, 12);
-      const double jitter = U(0, 3) == 0 ? 0.0 : R(0, 0.6);
-      for (int y = 0; y <= H; ++y)
-        for (int x = 0; x <= W; ++x)
-          m.positions.push_back(Vec3f(float(x + R(-jitter, jitter)), float(y + R(-jitter, jitter)), U(0, 5) == 0 ? float(R(-1, 1)) : 0.f));
-      auto id = [&](int x, int y) { return Index(y * (W + 1) + x); };
-      manifold = true;
-      for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x) {
-          const int k = U(0, 39);
-          if (k < 3) continue;  // a hole
-          if (k == 3) {         // a square turned against its neighbours
-            manifold = false;
-            m.add_face({id(x, y), id(x + 1, y + 1), id(x + 1, y)});
-            m.add_face({id(x, y), id(x, y + 1), id(x + 1, y + 1)});
-          } else if (k < 10) {
-            m.add_face({id(x, y), id(x + 1, y), id(x + 1, y + 1), id(x, y + 1)});
-          } else {
-            m.add_face({id(x, y), id(x + 1, y), id(x + 1, y + 1)});
-            m.add_face({id(x, y), id(x + 1, y + 1), id(x, y + 1)});
-          }
-        }
-      if (U(0, 5) == 0 || m.num_faces() == 0) {  // a face twice, or one across a hole
-        manifold = manifold && m.num_faces() == 0;
-        m.add_face({id(0, 0), id(1, 0), id(1, 1)});
-      }
-    }
+    Mesh m = U(0, 2) == 0 ? testing::random_soup(rng) : testing::random_grid(rng);
+    const bool manifold = testing::is_manifold(m);
     switch (U(0, 4)) {
       case 1:
         for (std::size_t v = 0; v < m.num_vertices(); ++v) m.texcoords.values.push_back(Vec2f(float(R(0, 1)), float(R(0, 1))));
@@ -473,11 +437,7 @@ TEST(Decimate, RandomInputsKeepTheirPromises) {
       std::sort(k.begin(), k.end());
       EXPECT_TRUE(faces.insert(k).second || !manifold) << what << ": a face twice";
     }
-    if (manifold) {
-      RepairReport repair;
-      HalfedgeMesh::build(r.mesh, &repair);
-      EXPECT_EQ(repair.non_manifold_edges + repair.non_manifold_vertices + repair.inconsistent_edges, 0u) << what;
-    }
+    EXPECT_TRUE(!manifold || testing::is_manifold(r.mesh)) << what;
   }
 }
 

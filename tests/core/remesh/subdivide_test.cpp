@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
+#include <set>
 #include <string>
 
 #include "core/analysis/analyze.h"
@@ -322,6 +324,73 @@ TEST(AdaptiveSubdivide, FullyRefinedRegionsAreLoopSubdivision) {
     double best = 1e9;
     for (const auto& s : loop.positions) best = std::min(best, double((q - s).norm()));
     ASSERT_LT(best, 1e-6);
+  }
+}
+
+// Random inputs, from a fixed seed (tests/test_meshes.h: soups with non-manifold edges and
+// vertices, repeated and degenerate faces, vertices in no face; grids with holes and turned
+// squares), with random tags and texture coordinates, through Loop, Catmull–Clark and the
+// view-adaptive scheme: every output is a valid mesh with the faces its report counts. (An
+// edge in three faces left the adaptive closure with a face split on two edges only, whose
+// third corner was no vertex: `facet subdivide --scheme adaptive` crashed on such an OBJ.)
+TEST(AdaptiveSubdivide, RandomInputsGiveValidMeshes) {
+  std::mt19937 rng(20261223);
+  auto U = [&](int a, int b) { return std::uniform_int_distribution<int>(a, b)(rng); };
+  auto R = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  for (int run_no = 0; run_no < 600; ++run_no) {
+    Mesh m = U(0, 1) ? testing::random_soup(rng) : testing::random_grid(rng);
+    const bool manifold = testing::is_manifold(m);
+    if (U(0, 3) == 0)
+      for (std::size_t v = 0; v < m.num_vertices(); ++v) m.texcoords.values.push_back(Vec2f(float(R(0, 1)), float(R(0, 1))));
+    if (U(0, 5) == 0 && m.corners[0] != m.corners[1]) m.edge_sharpness.push_back({m.corners[0], m.corners[1], float(R(0, 12))});
+    if (U(0, 5) == 0) m.vertex_sharpness.push_back({m.corners[0], float(R(0, 12))});
+    // The faces without a repeated vertex (the others are dropped), and whether one is a polygon.
+    bool any_face = false, polygon = false;
+    for (std::size_t f = 0; f < m.num_faces(); ++f) {
+      const auto c = m.face(f);
+      if (std::set<Index>(c.begin(), c.end()).size() < c.size()) continue;
+      any_face = true;
+      polygon = polygon || c.size() > 3;
+    }
+    const std::string what = "run " + std::to_string(run_no);
+    Progress p;
+    Mesh out;
+    std::size_t counted = 0;
+    const int scheme = U(0, 2);
+    if (scheme < 2) {
+      SubdivideOptions o;
+      o.scheme = scheme ? SubdivisionScheme::Loop : SubdivisionScheme::CatmullClark;
+      o.levels = U(1, 3);
+      if (!any_face || (o.scheme == SubdivisionScheme::Loop && polygon)) {
+        EXPECT_THROW(subdivide(m, o, p), InvalidInput) << what;
+        continue;
+      }
+      SubdivideReport r;
+      ASSERT_NO_THROW(out = subdivide(m, o, p, &r)) << what;
+      counted = r.faces_per_level.back();
+    } else {
+      AdaptiveOptions o;
+      o.levels = U(1, 3);
+      o.camera.eye = Vec3d(R(-10, 10), R(-10, 10), R(-10, 10));
+      o.max_pixel_area = R(1, 1000);
+      const Mesh tri = triangulate(m);  // (the adaptive scheme triangulates first)
+      bool any_triangle = false;
+      for (std::size_t f = 0; f < tri.num_faces(); ++f) {
+        const auto c = tri.face(f);
+        any_triangle = any_triangle || (c[0] != c[1] && c[1] != c[2] && c[2] != c[0]);
+      }
+      if (!any_triangle) {
+        EXPECT_THROW(adaptive_subdivide(m, o, p), InvalidInput) << what;
+        continue;
+      }
+      AdaptiveReport r;
+      ASSERT_NO_THROW(out = adaptive_subdivide(m, o, p, &r)) << what;
+      counted = r.faces_per_level.back();
+    }
+    ASSERT_NO_THROW(out.validate()) << what;
+    EXPECT_EQ(out.num_faces(), counted) << what;
+    EXPECT_GE(out.num_faces(), 1u) << what;
+    EXPECT_TRUE(!manifold || testing::is_manifold(out)) << what;
   }
 }
 
