@@ -644,8 +644,9 @@ class Decimator {
   // dropped where a run is rewritten: where the pass went, and when the new plans join the
   // newer run, or the newer the older (when it has grown to half of it).
   void end_pass(bool replan) {
-    // At the end, or where the live lists (3 per face) fill less than about a fifth of the storage: a
-    // rebuild walks every face. (At a half, rebuilt about twice as often, the scans took 1-3% more time.)
+    // At the end, or where the live lists (3 per face) fill less than about a fifth of the
+    // storage: a rebuild walks every face. (At a half, rebuilt about twice as often, the scans
+    // took 1-3% more time.)
     if (!replan || vface_.size() > 14 * alive_faces_ + 1024) build_face_lists();
     if (!replan) return;
     for (Index v : kept_) changed_[v] = pass_;
@@ -820,7 +821,8 @@ class Decimator {
     // Faces that move must not flip or degenerate; each is checked as its list is walked for
     // the link condition below (every test must pass, so their order does not matter).
     moved_.clear();
-    auto moves_well = [&](Index moved, const std::array<Index, 3>& t) __attribute__((always_inline)) {  // (1-2% where called)
+    // (Inlined where it is called: 1-2% of the time.)
+    auto moves_well = [&](Index moved, const std::array<Index, 3>& t) __attribute__((always_inline)) {
       // The face's two other vertices, in order after the moving one.
       const int at = t[0] == moved ? 0 : t[1] == moved ? 1 : 2;
       const Index ia = t[(at + 1) % 3], ib = t[(at + 2) % 3];
