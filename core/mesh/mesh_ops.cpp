@@ -12,6 +12,12 @@ BoundingBox bounding_box(const Mesh& mesh) {
   return box;
 }
 
+BoundingBox surface_bounding_box(const Mesh& mesh) {
+  BoundingBox box;
+  for (Index v : mesh.corners) box.add(mesh.positions[v].cast<double>());
+  return box;
+}
+
 Vec3d newell_normal(const Mesh& mesh, std::size_t f) {
   auto face = mesh.face(f);
   Vec3d n = Vec3d::Zero();

@@ -9,6 +9,8 @@ namespace facet {
 
 //! Bounding box of the vertices (of all of them, referenced or not).
 BoundingBox bounding_box(const Mesh& mesh);
+//! Bounding box of the vertices that faces use: the surface's, without vertices in no face.
+BoundingBox surface_bounding_box(const Mesh& mesh);
 
 //! Newell normal of face f: its direction is the face normal, its length twice the area of a
 //! planar polygon.

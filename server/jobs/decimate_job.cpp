@@ -50,7 +50,9 @@ JobResult run_decimate(const JobInputs& in, const json& params, Progress& progre
   DecimateResult r = decimate(*in.mesh, o, progress);
   progress.update("measure", 1.0);
   const SurfaceDeviation dev = surface_deviation(*in.mesh, r.mesh, /*dense=*/false);  // vertices: an estimate
-  const double diag = bounding_box(*in.mesh).diagonal().norm();
+  // (The surface's box, as the deviation samples the faces' vertices: one stray vertex in no
+  // face must not make the relative error look smaller.)
+  const double diag = surface_bounding_box(*in.mesh).diagonal().norm();
   JobResult out;
   out.report = {{"faces_in", r.report.faces_in},
                 {"faces_out", r.report.faces_out},

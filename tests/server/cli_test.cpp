@@ -12,6 +12,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "core/io/mesh_io.h"
+#include "core/mesh/mesh_ops.h"
 #include "tests/test_meshes.h"
 
 namespace facet {
@@ -158,6 +160,18 @@ TEST(Cli, Decimate) {
   expect_bad(run("decimate " + data_path("kitten.off") + " " + output_path("k.glb")), "--ratio");
   expect_bad(run("decimate " + data_path("kitten.off") + " " + output_path("k.glb") + " --ratio 2"), "/params/target_ratio");
   expect_bad(run("decimate " + data_path("kitten.off") + " " + output_path("k.glb") + " --faces x"), "--faces needs a number");
+  // A closed mesh with a vertex in no face at the low corner of its box (the decimation crashed
+  // on it): decimated, and its relative error taken against the surface's box, not the stray
+  // vertex's.
+  Mesh stray = testing::icosphere(2);
+  stray.positions.push_back(Vec3f(-10, -10, -10));
+  const std::string stray_in = output_path("sphere_with_stray_vertex.obj");
+  io::write_mesh_file(stray, stray_in);
+  const CliRun s = run("decimate " + stray_in + " " + output_path("sphere_half.glb") + " --ratio 0.5 --json --quiet");
+  ASSERT_EQ(s.status, 0) << s.err;
+  const json srep = json::parse(s.out)["result"]["report"];
+  EXPECT_NEAR(srep["bbox_diagonal"].get<double>(), surface_bounding_box(testing::icosphere(2)).diagonal().norm(), 1e-6);
+  EXPECT_NEAR(srep["hausdorff_relative"].get<double>(), srep["hausdorff"].get<double>() / srep["bbox_diagonal"].get<double>(), 1e-12);
 }
 
 TEST(Cli, SubdivideEverySchemeIntoValidGlb) {

@@ -24,6 +24,16 @@ TEST(MeshOps, TriangulateKeepsAreaOfConcavePolygon) {
   EXPECT_NEAR(area, 3.0, 1e-12);
 }
 
+TEST(MeshOps, SurfaceBoundingBoxLeavesOutVerticesInNoFace) {
+  Mesh m = testing::tetrahedron();
+  m.positions.push_back(Vec3f(10, -20, 30));
+  const BoundingBox all = bounding_box(m), surface = surface_bounding_box(m);
+  EXPECT_EQ(all.max.z(), 30);
+  EXPECT_EQ(surface.min, Vec3d(-1, -1, -1));
+  EXPECT_EQ(surface.max, Vec3d(1, 1, 1));
+  EXPECT_TRUE(surface_bounding_box(Mesh{}).empty());
+}
+
 TEST(MeshOps, ToPerVertexSplitsOnlyAtSeams) {
   Mesh m;
   m.positions = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
