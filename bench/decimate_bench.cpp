@@ -168,7 +168,7 @@ int main(int argc, char** argv) {
               "Hausdorff ×10⁻³: Facet / meshopt / OpenMesh / CGAL | RMS ×10⁻⁴: Facet / meshopt / OpenMesh / CGAL | faces out: Facet / meshopt / OpenMesh / CGAL |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const Input& in : inputs) {
-    const double diag = bounding_box(in.mesh).diagonal().norm();
+    const double diag = surface_bounding_box(in.mesh).diagonal().norm();  // (as the decimate job reports it)
     for (double ratio : {0.1, 0.01}) {
       const Run runs[4] = {run_facet(in.mesh, ratio, in.reps), run_meshopt(in.mesh, ratio, in.reps), run_openmesh(in.mesh, ratio, in.peer_reps),
                            run_cgal(in.mesh, ratio, in.peer_reps)};
