@@ -436,19 +436,16 @@ class Decimator {
   // returns false.
   bool load_manifold(const Mesh& tri, std::vector<std::array<Index, 3>>& rim, BigVector<std::array<Index, 2>>& edges) {
     const std::size_t F = tri.num_faces();
-    tri_.resize(F);
-    for (Index f = 0; f < F; ++f) {
-      const Index* c = tri.corners.data() + 3 * f;
+    const Index* corners = tri.corners.data();
+    for (std::size_t f = 0; f < F; ++f) {
+      const Index* c = corners + 3 * f;
       if (c[0] == c[1] || c[1] == c[2] || c[2] == c[0]) return false;
-      tri_[f] = {c[0], c[1], c[2]};
     }
-    P_.resize(tri.num_vertices());
-    for (Index v = 0; v < P_.size(); ++v) P_[v] = tri.positions[v].cast<double>();
-    if (has_tex_) tex_ = tri.texcoords.per_corner() ? tri.texcoords.indices : tri.corners;
-    if (has_col_) col_ = tri.colors.per_corner() ? tri.colors.indices : tri.corners;
-    alive_.assign(F, 1);
-    alive_faces_ = F;
-    reorder();
+    load_ordered(
+        tri.num_vertices(), [&](Index v) { return tri.positions[v].cast<double>(); }, F,
+        [&](Index f) { return std::array<Index, 3>{corners[3 * f], corners[3 * f + 1], corners[3 * f + 2]}; },
+        has_tex_ ? (tri.texcoords.per_corner() ? tri.texcoords.indices : tri.corners) : std::span<const Index>(),
+        has_col_ ? (tri.colors.per_corner() ? tri.colors.indices : tri.corners) : std::span<const Index>());
     build_face_lists();
     // Around each vertex: every edge out of it in one face (so into it in at most one), and
     // the faces one fan (a walk across the edges meets them all). The edges go to `edges`,
@@ -500,25 +497,23 @@ class Decimator {
     RepairReport repair;
     const HalfedgeMesh hm = HalfedgeMesh::build(tri, &repair);
     const std::size_t V = hm.num_vertices(), F = hm.num_faces();
-    P_.resize(V);
-    for (Index v = 0; v < V; ++v) P_[v] = hm.position(v).cast<double>();
-    tri_.resize(F);
-    alive_.assign(F, 1);
-    alive_faces_ = F;
-    tex_.resize(has_tex_ ? 3 * F : 0);
-    col_.resize(has_col_ ? 3 * F : 0);
+    std::vector<Index> tex(has_tex_ ? 3 * F : 0), col(has_col_ ? 3 * F : 0);
     for (Index f = 0; f < F; ++f) {
       const Index input_face = hm.face_origin(f);
       for (int k = 0; k < 3; ++k) {
-        const Index h = hm.face_halfedge(f) + k;
-        tri_[f][k] = hm.from(h);
         const Index ic = tri.face_offsets[input_face] + k;
         const Index iv = tri.corners[ic];
-        if (has_tex_) tex_[3 * f + k] = tri.texcoords.per_corner() ? tri.texcoords.indices[ic] : iv;
-        if (has_col_) col_[3 * f + k] = tri.colors.per_corner() ? tri.colors.indices[ic] : iv;
+        if (has_tex_) tex[3 * f + k] = tri.texcoords.per_corner() ? tri.texcoords.indices[ic] : iv;
+        if (has_col_) col[3 * f + k] = tri.colors.per_corner() ? tri.colors.indices[ic] : iv;
       }
     }
-    const std::vector<Index> to = reorder();
+    const std::vector<Index> to = load_ordered(
+        V, [&](Index v) { return hm.position(v).cast<double>(); }, F,
+        [&](Index f) {
+          const Index h = hm.face_halfedge(f);
+          return std::array<Index, 3>{hm.from(h), hm.from(h + 1), hm.from(h + 2)};
+        },
+        tex, col);
     build_face_lists();
     rim.clear();
     for (Index b = static_cast<Index>(hm.num_corners()); b < hm.num_halfedges(); ++b) {
@@ -577,13 +572,15 @@ class Decimator {
     }
   }
 
-  // Vertices numbered along a Morton curve through their box, faces by their first vertex:
-  // a collapse then finds its neighbourhood in a few cache lines, wherever it is.
-  // Returns the new number of each vertex.
-  std::vector<Index> reorder() {
-    const std::size_t V = P_.size(), F = tri_.size();
+  // P_ and tri_ from the V positions pos(v) and the F faces face(f), tex_ and col_ from the
+  // corners' attributes (3 per face, in face order; empty where there are none), each written
+  // once, in its new order: vertices along a Morton curve through their box, faces by their
+  // lowest vertex. A collapse then finds its neighbourhood in a few cache lines, wherever it
+  // is. Returns each input vertex's new index.
+  template <class Position, class Face>
+  std::vector<Index> load_ordered(std::size_t V, Position pos, std::size_t F, Face face, std::span<const Index> tex_in, std::span<const Index> col_in) {
     BoundingBox box;
-    for (const Vec3d& p : P_) box.add(p);
+    for (Index v = 0; v < V; ++v) box.add(pos(v));
     const Vec3d lo = box.min, size = box.max - box.min;
     const double scale = 1023.0 / std::max({size.x(), size.y(), size.z(), 1e-300});
     auto spread = [](std::uint32_t x) {  // 10 bits to every third of 30
@@ -594,36 +591,39 @@ class Decimator {
     };
     BigVector<std::pair<std::uint32_t, Index>> keyed(V), scratch;  // (code, vertex)
     for (Index v = 0; v < V; ++v) {
-      const Vec3d q = ((P_[v] - lo) * scale).cwiseMax(0.0).cwiseMin(1023.0);
+      const Vec3d q = ((pos(v) - lo) * scale).cwiseMax(0.0).cwiseMin(1023.0);
       const std::uint32_t code = spread(std::uint32_t(q.x())) | (spread(std::uint32_t(q.y())) << 1) | (spread(std::uint32_t(q.z())) << 2);
       keyed[v] = {code, v};
     }
     radix_sort(keyed, scratch, [](const auto& x) { return x.first; });
     std::vector<Index> to(V);
     for (Index i = 0; i < V; ++i) to[keyed[i].second] = i;
-    BigVector<Vec3d> P(V);
-    for (Index i = 0; i < V; ++i) P[i] = P_[keyed[i].second];
-    P_.swap(P);
+    scratch = {};
+    P_.resize(V);
+    for (Index i = 0; i < V; ++i) P_[i] = pos(keyed[i].second);
+    keyed = {};
     // Faces by their lowest vertex (a counting sort), corners' attributes with them.
+    auto lowest = [&](Index f) {
+      const std::array<Index, 3> t = face(f);
+      return std::min({to[t[0]], to[t[1]], to[t[2]]});
+    };
     std::vector<Index> start(V + 1, 0);
-    for (auto& t : tri_) {
-      for (Index& v : t) v = to[v];
-      ++start[std::min({t[0], t[1], t[2]}) + 1];
-    }
+    for (Index f = 0; f < F; ++f) ++start[lowest(f) + 1];
     for (std::size_t v = 0; v < V; ++v) start[v + 1] += start[v];
-    BigVector<std::array<Index, 3>> tri(F);
-    std::vector<Index> tex(tex_.size()), col(col_.size());
+    tri_.resize(F);
+    tex_.resize(tex_in.size());
+    col_.resize(col_in.size());
     for (Index f = 0; f < F; ++f) {
-      const Index g = start[std::min({tri_[f][0], tri_[f][1], tri_[f][2]})]++;
-      tri[g] = tri_[f];
+      const std::array<Index, 3> t = face(f);
+      const Index g = start[lowest(f)]++;
+      tri_[g] = {to[t[0]], to[t[1]], to[t[2]]};
       for (int k = 0; k < 3; ++k) {
-        if (has_tex_) tex[3 * g + k] = tex_[3 * f + k];
-        if (has_col_) col[3 * g + k] = col_[3 * f + k];
+        if (!tex_in.empty()) tex_[3 * g + k] = tex_in[3 * f + k];
+        if (!col_in.empty()) col_[3 * g + k] = col_in[3 * f + k];
       }
     }
-    tri_.swap(tri);
-    tex_.swap(tex);
-    col_.swap(col);
+    alive_.assign(F, 1);
+    alive_faces_ = F;
     return to;
   }
 
