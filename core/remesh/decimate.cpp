@@ -202,8 +202,9 @@ void sort_by_key(BigVector<Candidate>& c, BigVector<Candidate>& scratch) {
 // Collapses are made in passes over the candidates in cost order. A collapse locks the
 // vertices around it for the rest of its pass, so every collapse of a pass sees its
 // neighbourhood as it was planned (the costs of its candidates are exact). The kept
-// vertex's edges are planned again right after its collapse (nothing around it changes
-// again in the pass) and join the order when the pass ends. A pass goes no further in the
+// vertices' edges are planned again when the pass ends (nothing around them changes again
+// in the pass: 2-3% faster on the scans than planning each right after its collapse, with
+// the same keys) and join the order then. A pass goes no further in the
 // order than a quarter of the collapses still needed, so it stays close to the
 // cheapest-first order of one collapse at a time.
 class Decimator {
@@ -648,7 +649,11 @@ class Decimator {
     // storage: a rebuild walks every face. (At a half, rebuilt about twice as often, the scans
     // took 1-3% more time.)
     if (!replan || vface_.size() > 14 * alive_faces_ + 1024) build_face_lists();
-    if (!replan) return;
+    if (!replan) {
+      pending_.clear();
+      return;
+    }
+    plan_pending();
     for (Index v : kept_) changed_[v] = pass_;
     for (Index v : gone_) changed_[v] = pass_;
     gone_.clear();
@@ -699,11 +704,20 @@ class Decimator {
   // Plans the edges [e, e + n) into `out`, in their order, as candidate() would one by one, but
   // two at a time (Lanes) where the cost is the quadric's: 30% fewer instructions per plan, the
   // same keys to the bit.
-  void plan_edges(const std::array<Index, 2>* e, std::size_t n, BigVector<Candidate>& out) const {
+  void plan_edges(const std::array<Index, 2>* e, std::size_t n, BigVector<Candidate>& out, std::size_t ahead = 0) const {
     std::size_t i = 0;
 #if defined(__SSE2__)
     if (opt_.placement == Placement::Optimal && opt_.cost == CollapseCost::Quadric)
-      for (; i + 1 < n; i += 2) plan_two(e[i], e[i + 1], out);
+      for (; i + 1 < n; i += 2) {
+        if (ahead && i + ahead + 1 < n)
+          for (std::size_t k = i + ahead; k < i + ahead + 2; ++k) {
+            prefetch(Q_[e[k][0]]);
+            prefetch(Q_[e[k][1]]);
+            __builtin_prefetch(&P_[e[k][0]]);
+            __builtin_prefetch(&P_[e[k][1]]);
+          }
+        plan_two(e[i], e[i + 1], out);
+      }
 #endif
     for (; i < n; ++i)
       if (auto c = candidate(e[i][0], e[i][1])) out.push_back(*c);
@@ -1001,7 +1015,6 @@ class Decimator {
     // (the two merged, in face order) goes to the end of the storage. Every vertex of these
     // faces waits for the next pass. Keep's edges are met on the way, each once (the mesh is a
     // manifold, so each is in at most two faces), in the order neighbours() would meet them.
-    ring_.clear();
     const std::uint32_t met = next_stamp();
     mark_[keep] = met;
     const std::size_t start = vface_.size(), most = vf_[gone].count + vf_[keep].count;
@@ -1035,8 +1048,7 @@ class Decimator {
         if (mark_[w] != met) {
           mark_[w] = met;
           busy_[w] = 1;
-          prefetch(Q_[w]);  // for planning keep's edges below
-          ring_.push_back({std::min(keep, w), std::max(keep, w)});
+          pending_.push_back({std::min(keep, w), std::max(keep, w)});
         }
     }
     // Busy: every vertex of these faces. (An opposite vertex is in another of them, or, once
@@ -1050,12 +1062,20 @@ class Decimator {
     boundary_[keep] = boundary_[keep] || boundary_[gone];
     kept_.push_back(keep);
     gone_.push_back(gone);
-    // Keep's edges planned again, while its neighbourhood is in cache. Their quadric costs
-    // cannot change before the pass ends: every vertex next to keep is busy, so neither their
-    // quadrics and positions nor keep's faces change again in this pass. (The view cost's
-    // mean edge length may see a later collapse two rings out; it is a heuristic either way.)
-    plan_edges(ring_.data(), ring_.size(), fresh_);
+    // Keep's edges are planned again when the pass ends. Their quadric costs cannot change
+    // before: every vertex next to keep is busy, so neither their quadrics and positions nor
+    // keep's faces change again in this pass. (The view cost's mean edge length may see a
+    // later collapse two rings out: it is planned right away, as before.)
+    if (opt_.cost == CollapseCost::View) plan_pending();
   }
+
+  // This pass's kept vertices' edges, planned into fresh_ in the order they were met, with the
+  // quadrics and positions of the edges 8 ahead asked for.
+  void plan_pending() {
+    plan_edges(pending_.data(), pending_.size(), fresh_, kAhead);
+    pending_.clear();
+  }
+  static constexpr std::size_t kAhead = 8;
 
   double mean_edge(Index v) const {
     double sum = 0;
@@ -1185,7 +1205,7 @@ class Decimator {
     int shared;  // faces
   };
   std::vector<Neighbour> nb_;
-  std::vector<std::array<Index, 2>> ring_;  // keep's edges, to plan
+  std::vector<std::array<Index, 2>> pending_;  // the kept vertices' edges, to plan when the pass ends
   BigVector<Index> slot_;          // per vertex: its place in nb_ (when nb_ agrees), or the fold check's first face
   BigVector<std::uint32_t> mark_;  // per vertex: the stamp of the last check (link or fold) that marked it
   std::uint32_t stamp_ = 0;
