@@ -9,6 +9,9 @@
 #include <ctime>
 #include <filesystem>
 #include <iostream>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 #include <map>
 #include <string>
 #include <string_view>
@@ -460,9 +463,26 @@ constexpr Command kCommands[] = {
     {"job-types", cmd_job_types, nullptr},
 };
 
+// Memory that a step frees stays with the process for the next step or job, up to 128 MiB free
+// at the top of the heap, instead of going back to the system to be faulted in again a page at a
+// time (4 KiB, about 8 us each on a virtual machine). With glibc's defaults, which give most of
+// it back until its thresholds have grown, `facet decimate` of the bunny to 10% took 0.15 s and
+// 7 365 page faults; it takes 0.12 s and 4 072 with these. A server's first jobs gain as much
+// (glibc's own thresholds catch up after a few). Blocks of 32 MiB and more still come straight
+// from the system and go back when freed; MALLOC_TRIM_THRESHOLD_ or MALLOC_MMAP_THRESHOLD_ in
+// the environment (glibc's own settings) win over these.
+void keep_freed_memory() {
+#if defined(__GLIBC__)
+  if (std::getenv("MALLOC_TRIM_THRESHOLD_") || std::getenv("MALLOC_MMAP_THRESHOLD_")) return;
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 128 << 20);
+#endif
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  keep_freed_memory();
   try {
     if (argc < 2) {
       std::fputs(kUsage, stderr);
