@@ -1048,6 +1048,7 @@ class Decimator {
         if (mark_[w] != met) {
           mark_[w] = met;
           busy_[w] = 1;
+          if (beyond_cache_) prefetch(Q_[w]);  // (planned right away, below)
           pending_.push_back({std::min(keep, w), std::max(keep, w)});
         }
     }
@@ -1064,9 +1065,11 @@ class Decimator {
     gone_.push_back(gone);
     // Keep's edges are planned again when the pass ends. Their quadric costs cannot change
     // before: every vertex next to keep is busy, so neither their quadrics and positions nor
-    // keep's faces change again in this pass. (The view cost's mean edge length may see a
-    // later collapse two rings out: it is planned right away, as before.)
-    if (opt_.cost == CollapseCost::View) plan_pending();
+    // keep's faces change again in this pass. Where the mesh is beyond the caches they are
+    // planned right away, while the neighbourhood is still in cache (at the pass's end, the
+    // million-triangle mesh took 2-4% longer). So is the view cost, whose mean edge length
+    // may see a later collapse two rings out.
+    if (beyond_cache_ || opt_.cost == CollapseCost::View) plan_pending();
   }
 
   // This pass's kept vertices' edges, planned into fresh_ in the order they were met, with the
