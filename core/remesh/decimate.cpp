@@ -202,9 +202,9 @@ void sort_by_key(BigVector<Candidate>& c, BigVector<Candidate>& scratch) {
 // Collapses are made in passes over the candidates in cost order. A collapse locks the
 // vertices around it for the rest of its pass, so every collapse of a pass sees its
 // neighbourhood as it was planned (the costs of its candidates are exact). The kept
-// vertices' edges are planned again when the pass ends (nothing around them changes again
-// in the pass: 2-3% faster on the scans than planning each right after its collapse, with
-// the same keys) and join the order then. A pass goes no further in the
+// vertices' edges are planned again (nothing around them changes again in the pass: on
+// meshes within the caches when the pass ends, 2-3% faster than right after each collapse,
+// with the same keys) and join the order when the pass ends. A pass goes no further in the
 // order than a quarter of the collapses still needed, so it stays close to the
 // cheapest-first order of one collapse at a time.
 class Decimator {
