@@ -1033,10 +1033,16 @@ class Decimator {
         --alive_faces_;
         for (Index w : tri_[f])
           if (w != gone && w != keep) {
-            Index* first = vface_.data() + vf_[w].start;
-            Index* last = first + vf_[w].count--;
-            Index* at = std::find(first, last, f);
-            std::copy(at + 1, last, at);
+            // f out of w's list, which keeps its order: without branches or a call to memmove
+            // (the lists are short).
+            Index* const list = vface_.data() + vf_[w].start;
+            const Index n = vf_[w].count--;
+            Index kept = 0;
+            for (Index k = 0; k < n; ++k) {
+              const Index g = list[k];
+              list[kept] = g;
+              kept += g != f;
+            }
           }
         continue;
       }
