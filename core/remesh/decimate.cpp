@@ -1073,7 +1073,7 @@ class Decimator {
     // before: every vertex next to keep is busy, so neither their quadrics and positions nor
     // keep's faces change again in this pass. Where the mesh is beyond the caches they are
     // planned right away, while the neighbourhood is still in cache (at the pass's end, the
-    // million-triangle mesh took 2-4% longer). So is the view cost, whose mean edge length
+    // million-triangle mesh took 1-2.5% longer). So is the view cost, whose mean edge length
     // may see a later collapse two rings out.
     if (beyond_cache_ || opt_.cost == CollapseCost::View) plan_pending();
   }
