@@ -35,6 +35,9 @@ COPY examples /usr/share/facet/examples
 COPY web /usr/share/facet/web
 RUN test -f /usr/share/facet/web/node_modules/three/build/three.module.js \
  || { echo "web/node_modules is missing: run scripts/install-deps (or npm ci in web/) before building" >&2; exit 1; }
+# malloc's heap in transparent huge pages where the host allows them (madvise): a job's first
+# touch of its memory faults once per 2 MiB, not per 4 KiB (the README's Memory note).
+ENV GLIBC_TUNABLES=glibc.malloc.hugetlb=1
 # Every setting of `facet serve` (SPEC §3) as an environment variable; see the README.
 ENV FACET_HOST=0.0.0.0 \
     FACET_PORT=8080 \
