@@ -604,20 +604,21 @@ class Decimator {
     for (Index i = 0; i < V; ++i) P_[i] = pos(keyed[i].second);
     keyed = decltype(keyed)();
     // Faces by their lowest vertex (a counting sort), corners' attributes with them.
-    auto lowest = [&](Index f) {
+    auto renumbered = [&](Index f) {
       const std::array<Index, 3> t = face(f);
-      return std::min({to[t[0]], to[t[1]], to[t[2]]});
+      return std::array<Index, 3>{to[t[0]], to[t[1]], to[t[2]]};
     };
+    auto lowest = [](const std::array<Index, 3>& t) { return std::min({t[0], t[1], t[2]}); };
     std::vector<Index> start(V + 1, 0);
-    for (Index f = 0; f < F; ++f) ++start[lowest(f) + 1];
+    for (Index f = 0; f < F; ++f) ++start[lowest(renumbered(f)) + 1];
     for (std::size_t v = 0; v < V; ++v) start[v + 1] += start[v];
     tri_.resize(F);
     tex_.resize(tex_in.size());
     col_.resize(col_in.size());
     for (Index f = 0; f < F; ++f) {
-      const std::array<Index, 3> t = face(f);
-      const Index g = start[lowest(f)]++;
-      tri_[g] = {to[t[0]], to[t[1]], to[t[2]]};
+      const std::array<Index, 3> t = renumbered(f);
+      const Index g = start[lowest(t)]++;
+      tri_[g] = t;
       for (int k = 0; k < 3; ++k) {
         if (!tex_in.empty()) tex_[3 * g + k] = tex_in[3 * f + k];
         if (!col_in.empty()) col_[3 * g + k] = col_in[3 * f + k];
