@@ -49,6 +49,7 @@ add_library(facet_core STATIC
   core/analysis/analyze.cpp
   core/analysis/distance.cpp
   core/remesh/decimate.cpp
+  core/remesh/qem_avx2.cpp
   core/remesh/subdivide.cpp
   core/curves/curves.cpp
   core/implicit/scene.cpp
@@ -57,6 +58,11 @@ add_library(facet_core STATIC
   core/fluid/fluid.cpp
   core/fluid/multigrid.cpp
 )
+# Decimation's planning four edges at a time, called where the processor has AVX2 (no FMA: the
+# same roundings as the scalar code). Elsewhere qem_avx2.cpp compiles to "not available".
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(core/remesh/qem_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mno-fma" COMPILE_DEFINITIONS FACET_QEM_AVX2)
+endif()
 find_package(OpenMP REQUIRED)
 target_link_libraries(facet_core PUBLIC Eigen3::Eigen PRIVATE OpenMP::OpenMP_CXX)
 

@@ -17,82 +17,11 @@
 #include "core/mesh/errors.h"
 #include "core/mesh/halfedge_mesh.h"
 #include "core/mesh/mesh_ops.h"
+#include "core/remesh/qem_lanes.h"
 
 namespace facet {
 
 namespace {
-
-// q(x) for a quadric's ten coefficients (upper triangle: xx xy xz xw yy yz yw zz zw ww). T is
-// double, or Lanes: two quadrics at once, each lane taking the same operations in the same order.
-template <class T>
-T quadric_at(const T* q, T x, T y, T z) {
-  return q[0] * x * x + T(2) * q[1] * x * y + T(2) * q[2] * x * z + T(2) * q[3] * x + q[4] * y * y + T(2) * q[5] * y * z +
-         T(2) * q[6] * y + q[7] * z * z + T(2) * q[8] * z + q[9];
-}
-
-// An edge's collapse at its quadric's minimiser: the point, the cost there, and what says whether
-// it is to be taken (usable()).
-template <class T>
-struct AtMinimiser {
-  T x, y, z, cost;
-  T det, bound;  // the 3×3 part's determinant; below this, the part is taken as singular
-  T scale;       // the largest magnitude on its diagonal (0: no quadric)
-  T off, reach;  // squared distance from the edge's midpoint; twice the edge's length, squared
-};
-
-// What Lanes does lane by lane, for one double.
-double lane_abs(double a) { return std::abs(a); }
-double lane_max(double a, double b) { return std::max(a, b); }
-bool lane_finite(double a) { return std::isfinite(a); }
-double lane_select(bool m, double a, double b) { return m ? a : b; }
-
-// q: the edge's quadric (its ends' summed), pu and pv its ends' positions.
-template <class T>
-AtMinimiser<T> at_minimiser(const T* q, const T* pu, const T* pv) {
-  // The symmetric 3×3 part [a b c; b d e; c e f] inverted by its adjugate.
-  const T a = q[0], b = q[1], c = q[2], d = q[4], e = q[5], f = q[7];
-  const T A = d * f - e * e, B = c * e - b * f, C = b * e - c * d;
-  AtMinimiser<T> m;
-  m.det = a * A + b * B + c * C;
-  m.scale = lane_max(lane_max(lane_abs(a), lane_abs(d)), lane_abs(f));
-  m.bound = T(1e-10) * m.scale * m.scale * m.scale;
-  const T D = a * f - c * c, E = b * c - a * e, F = a * d - b * b;
-  const T r = T(-1) / m.det, u = q[3] * r, v = q[6] * r, w = q[8] * r;
-  m.x = A * u + B * v + C * w;
-  m.y = B * u + D * v + E * w;
-  m.z = C * u + E * v + F * w;
-  const T dx = m.x - T(0.5) * (pu[0] + pv[0]), dy = m.y - T(0.5) * (pu[1] + pv[1]), dz = m.z - T(0.5) * (pu[2] + pv[2]);
-  const T ex = pu[0] - pv[0], ey = pu[1] - pv[1], ez = pu[2] - pv[2];
-  m.off = dx * dx + dy * dy + dz * dz;
-  m.reach = T(4) * (ex * ex + ey * ey + ez * ez);
-  m.cost = quadric_at(q, m.x, m.y, m.z);
-  return m;
-}
-
-// Whether the minimiser is where the edge goes: the 3×3 part well conditioned, and the point
-// within two edge lengths of the edge's midpoint. Otherwise the edge is costed along itself.
-// (For Lanes, a mask of the lanes where it is.)
-template <class T>
-auto usable(const AtMinimiser<T>& m) {
-  return (lane_abs(m.det) > m.bound) & (m.scale != T(0)) & lane_finite(m.x) & lane_finite(m.y) & lane_finite(m.z) &
-         (m.off <= m.reach);
-}
-
-// The cheapest of the points at fractions ts of the way from pu to pv for the quadric q: its cost,
-// and the point in pos (pu where no cost is below infinity).
-template <class T>
-T cheapest_along(const T* q, const T* pu, const T* pv, std::span<const double> ts, T* pos) {
-  T best = INFINITY;
-  for (int k = 0; k < 3; ++k) pos[k] = pu[k];
-  for (double t : ts) {
-    const T p[3] = {T(1 - t) * pu[0] + T(t) * pv[0], T(1 - t) * pu[1] + T(t) * pv[1], T(1 - t) * pu[2] + T(t) * pv[2]};
-    const T e = quadric_at(q, p[0], p[1], p[2]);
-    const auto cheaper = e < best;
-    best = lane_select(cheaper, e, best);
-    for (int k = 0; k < 3; ++k) pos[k] = lane_select(cheaper, p[k], pos[k]);
-  }
-  return best;
-}
 
 #if defined(__SSE2__)
 // Two doubles for two edges, with what at_minimiser(), usable() and cheapest_along() ask of a
@@ -703,10 +632,22 @@ class Decimator {
   }
 
   // Plans the edges [e, e + n) into `out`, in their order, as candidate() would one by one, but
-  // two at a time (Lanes) where the cost is the quadric's: 30% fewer instructions per plan, the
-  // same keys to the bit.
-  void plan_edges(const std::array<Index, 2>* e, std::size_t n, BigVector<Candidate>& out, std::size_t ahead = 0) const {
+  // four at a time (AVX2) or two (Lanes, SSE2) where the cost is the quadric's, with the same keys
+  // to the bit. (Two lanes: 30% fewer instructions per plan than one; four: the scans 5-8% faster
+  // than two.)
+  void plan_edges(const std::array<Index, 2>* e, std::size_t n, BigVector<Candidate>& out, std::size_t ahead = 0) {
     std::size_t i = 0;
+    if (avx2_ && opt_.placement == Placement::Optimal && opt_.cost == CollapseCost::Quadric) {
+      // In blocks whose costs stay in the first-level cache. (The quadrics and positions are
+      // read as arrays of 10 and 3 doubles.)
+      static_assert(sizeof(Quadric) == 10 * sizeof(double) && sizeof(Vec3d) == 3 * sizeof(double));
+      constexpr std::size_t kBlock = 512;
+      costs_.resize(kBlock);
+      for (std::size_t done; i + 4 <= n; i += done) {
+        done = detail::edge_costs_avx2(Q_.data()->q, P_.data()->data(), e + i, std::min(kBlock, n - i), costs_.data(), ahead);
+        for (std::size_t k = 0; k < done; ++k) add_plan(e[i + k], costs_[k], out);
+      }
+    }
 #if defined(__SSE2__)
     if (opt_.placement == Placement::Optimal && opt_.cost == CollapseCost::Quadric)
       for (; i + 1 < n; i += 2) {
@@ -739,16 +680,17 @@ class Decimator {
       Lanes pos[3];
       cost = lane_select(ok, cost, cheapest_along(q, pu, pv, kAlongEdge, pos));
     }
-    for (int k = 0; k < 2; ++k) {
-      const std::array<Index, 2>& e = k ? e1 : e0;
-      if (locked_[e[0]] || locked_[e[1]]) {
-        if (auto c = candidate(e[0], e[1])) out.push_back(*c);
-      } else {
-        out.push_back(Candidate{order_bits(float(std::max(0.0, cost.lane(k)))), e[0], e[1], pass_});
-      }
-    }
+    for (int k = 0; k < 2; ++k) add_plan(k ? e1 : e0, cost.lane(k), out);
   }
 #endif
+  // The plan of the edge e whose quadric cost at its minimiser (or along it) is `cost`.
+  void add_plan(const std::array<Index, 2>& e, double cost, BigVector<Candidate>& out) const {
+    if (locked_[e[0]] || locked_[e[1]]) {  // (the cost is at the locked end)
+      if (auto c = candidate(e[0], e[1])) out.push_back(*c);
+    } else {
+      out.push_back(Candidate{order_bits(float(std::max(0.0, cost))), e[0], e[1], pass_});
+    }
+  }
 
   // Copies the current candidates of [first, last) to out, in order; returns their end.
   Candidate* keep_current_to(const Candidate* first, const Candidate* last, Candidate* out) const {
@@ -810,8 +752,8 @@ class Decimator {
   void along(const Quadric& q, Index u, Index v, std::span<const double> ts, Vec3d& pos, double& cost) const {
     cost = cheapest_along(q.q, P_[u].data(), P_[v].data(), ts, pos.data());
   }
-  // Where an edge goes whose quadric's minimiser is not usable().
-  static constexpr double kAlongEdge[] = {0.0, 0.25, 0.5, 0.75, 1.0}, kEnds[] = {0.0, 1.0};
+  // The points placement: endpoint chooses between.
+  static constexpr double kEnds[] = {0.0, 1.0};
 
   // Where the edge (u, v) collapses to and at what cost; which end stays. (Inlined, so that
   // planning, which needs the cost alone, skips the rest: 3% of the instructions.)
@@ -1220,6 +1162,8 @@ class Decimator {
   BigVector<std::uint32_t> mark_;  // per vertex: the stamp of the last check (link or fold) that marked it
   std::uint32_t stamp_ = 0;
   std::vector<Moved> moved_;
+  const bool avx2_ = detail::has_avx2_edge_costs();
+  std::vector<double> costs_;  // plan_edges' scratch
   double max_eye_ = 0, max_len_ = 0;
 };
 

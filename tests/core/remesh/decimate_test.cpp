@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstring>
 #include <map>
 #include <random>
 #include <set>
@@ -12,6 +13,7 @@
 #include "core/io/mesh_io.h"
 #include "core/mesh/halfedge_mesh.h"
 #include "core/mesh/mesh_ops.h"
+#include "core/remesh/qem_lanes.h"
 #include "tests/test_meshes.h"
 
 namespace facet {
@@ -439,6 +441,54 @@ TEST(Decimate, RandomInputsKeepTheirPromises) {
     }
     EXPECT_TRUE(!manifold || testing::is_manifold(r.mesh)) << what;
   }
+}
+
+// Planning four edges at a time (AVX2) gives each edge the cost that the one-double code gives
+// it, to the bit: at well-conditioned minimisers, where the quadric is singular (one or two
+// planes: a flat or a creased neighbourhood), where there is no quadric, and where the minimiser
+// lies too far from the edge.
+TEST(Decimate, FourLanePlanningCostsAreTheOneDoubleCosts) {
+  if (!detail::has_avx2_edge_costs()) GTEST_SKIP() << "no AVX2 here";
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  const std::size_t V = 400;
+  std::vector<double> q(10 * V, 0.0), p(3 * V);
+  for (std::size_t v = 0; v < V; ++v) {
+    for (int k = 0; k < 3; ++k) p[3 * v + k] = unit(rng);
+    const int planes = int(v % 5);  // 0: no quadric; 1, 2: singular; 3, 4: regular
+    for (int i = 0; i < planes; ++i) {
+      Vec3d n(unit(rng), unit(rng), unit(rng));
+      n.normalize();
+      const double d = -n.dot(Vec3d(p[3 * v], p[3 * v + 1], p[3 * v + 2])) + (v % 7 == 0 ? 50.0 : 0.0);  // (far off)
+      const double c[4] = {n.x(), n.y(), n.z(), d};
+      double* out = q.data() + 10 * v;
+      for (int r = 0, at = 0; r < 4; ++r)
+        for (int s = r; s < 4; ++s) out[at++] += c[r] * c[s];
+    }
+  }
+  std::vector<std::array<Index, 2>> edges;
+  for (int i = 0; i < 2000; ++i) {
+    const Index a = Index(rng() % V), b = Index(rng() % V);
+    if (a != b) edges.push_back({std::min(a, b), std::max(a, b)});
+  }
+  std::vector<double> four(edges.size());
+  const std::size_t done = detail::edge_costs_avx2(q.data(), p.data(), edges.data(), edges.size(), four.data(), 8);
+  ASSERT_EQ(done, edges.size() / 4 * 4);
+  int singular = 0, far = 0;
+  for (std::size_t i = 0; i < done; ++i) {
+    const auto [u, v] = edges[i];
+    double sum[10];
+    for (int k = 0; k < 10; ++k) sum[k] = q[10 * u + k] + q[10 * v + k];
+    const AtMinimiser<double> m = at_minimiser(sum, &p[3 * u], &p[3 * v]);
+    double one = m.cost, pos[3];
+    if (!usable(m)) {
+      one = cheapest_along(sum, &p[3 * u], &p[3 * v], kAlongEdge, pos);
+      ++(std::abs(m.det) > m.bound ? far : singular);
+    }
+    EXPECT_EQ(std::memcmp(&one, &four[i], sizeof one), 0) << "edge " << i << ": " << one << " against " << four[i];
+  }
+  EXPECT_GT(singular, 100);  // (the cases above all came up)
+  EXPECT_GT(far, 10);
 }
 
 }  // namespace

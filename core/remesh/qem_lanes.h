@@ -1,0 +1,110 @@
+// The arithmetic of an edge collapse's quadric cost, written once for one double and for lanes of
+// several (SSE2 in decimate.cpp, AVX2 in qem_avx2.cpp), so that every width takes the same IEEE
+// operations in the same order and gives the same bits. Internal to decimation.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+namespace facet {
+
+// Internal linkage: each file that includes this compiles its own copy for its own instruction
+// set (a shared copy built for AVX2 could be the one the linker keeps for every caller).
+namespace {
+
+// q(x) for a quadric's ten coefficients (upper triangle: xx xy xz xw yy yz yw zz zw ww). T is
+// double, or lanes of several (Lanes: two, Lanes4: four), each lane taking the same operations in the
+// same order.
+template <class T>
+T quadric_at(const T* q, T x, T y, T z) {
+  return q[0] * x * x + T(2) * q[1] * x * y + T(2) * q[2] * x * z + T(2) * q[3] * x + q[4] * y * y + T(2) * q[5] * y * z +
+         T(2) * q[6] * y + q[7] * z * z + T(2) * q[8] * z + q[9];
+}
+
+// An edge's collapse at its quadric's minimiser: the point, the cost there, and what says whether
+// it is to be taken (usable()).
+template <class T>
+struct AtMinimiser {
+  T x, y, z, cost;
+  T det, bound;  // the 3×3 part's determinant; below this, the part is taken as singular
+  T scale;       // the largest magnitude on its diagonal (0: no quadric)
+  T off, reach;  // squared distance from the edge's midpoint; twice the edge's length, squared
+};
+
+// What Lanes does lane by lane, for one double.
+inline double lane_abs(double a) { return std::abs(a); }
+inline double lane_max(double a, double b) { return std::max(a, b); }
+inline bool lane_finite(double a) { return std::isfinite(a); }
+inline double lane_select(bool m, double a, double b) { return m ? a : b; }
+
+// q: the edge's quadric (its ends' summed), pu and pv its ends' positions.
+template <class T>
+AtMinimiser<T> at_minimiser(const T* q, const T* pu, const T* pv) {
+  // The symmetric 3×3 part [a b c; b d e; c e f] inverted by its adjugate.
+  const T a = q[0], b = q[1], c = q[2], d = q[4], e = q[5], f = q[7];
+  const T A = d * f - e * e, B = c * e - b * f, C = b * e - c * d;
+  AtMinimiser<T> m;
+  m.det = a * A + b * B + c * C;
+  m.scale = lane_max(lane_max(lane_abs(a), lane_abs(d)), lane_abs(f));
+  m.bound = T(1e-10) * m.scale * m.scale * m.scale;
+  const T D = a * f - c * c, E = b * c - a * e, F = a * d - b * b;
+  const T r = T(-1) / m.det, u = q[3] * r, v = q[6] * r, w = q[8] * r;
+  m.x = A * u + B * v + C * w;
+  m.y = B * u + D * v + E * w;
+  m.z = C * u + E * v + F * w;
+  const T dx = m.x - T(0.5) * (pu[0] + pv[0]), dy = m.y - T(0.5) * (pu[1] + pv[1]), dz = m.z - T(0.5) * (pu[2] + pv[2]);
+  const T ex = pu[0] - pv[0], ey = pu[1] - pv[1], ez = pu[2] - pv[2];
+  m.off = dx * dx + dy * dy + dz * dz;
+  m.reach = T(4) * (ex * ex + ey * ey + ez * ez);
+  m.cost = quadric_at(q, m.x, m.y, m.z);
+  return m;
+}
+
+// Whether the minimiser is where the edge goes: the 3×3 part well conditioned, and the point
+// within two edge lengths of the edge's midpoint. Otherwise the edge is costed along itself.
+// (For Lanes, a mask of the lanes where it is.)
+template <class T>
+auto usable(const AtMinimiser<T>& m) {
+  return (lane_abs(m.det) > m.bound) & (m.scale != T(0)) & lane_finite(m.x) & lane_finite(m.y) & lane_finite(m.z) &
+         (m.off <= m.reach);
+}
+
+// The cheapest of the points at fractions ts of the way from pu to pv for the quadric q: its cost,
+// and the point in pos (pu where no cost is below infinity).
+template <class T>
+T cheapest_along(const T* q, const T* pu, const T* pv, std::span<const double> ts, T* pos) {
+  T best = INFINITY;
+  for (int k = 0; k < 3; ++k) pos[k] = pu[k];
+  for (double t : ts) {
+    const T p[3] = {T(1 - t) * pu[0] + T(t) * pv[0], T(1 - t) * pu[1] + T(t) * pv[1], T(1 - t) * pu[2] + T(t) * pv[2]};
+    const T e = quadric_at(q, p[0], p[1], p[2]);
+    const auto cheaper = e < best;
+    best = lane_select(cheaper, e, best);
+    for (int k = 0; k < 3; ++k) pos[k] = lane_select(cheaper, p[k], pos[k]);
+  }
+  return best;
+}
+
+// Where an edge goes whose quadric's minimiser is not usable(): the cheapest of these points.
+constexpr double kAlongEdge[] = {0.0, 0.25, 0.5, 0.75, 1.0};
+
+}  // namespace
+
+namespace detail {
+
+// Whether edge_costs_avx2 may be called: built for x86-64 and the processor has AVX2.
+bool has_avx2_edge_costs();
+
+// The quadric cost of collapsing each edge (u, v) of e[0, n) at its minimiser, or along it where
+// the minimiser is not usable(), as at_minimiser and cheapest_along give it for one double, four
+// edges at a time: cost[i] for i below the returned count (n rounded down to a multiple of 4).
+// e: the ends' vertex indices; q: ten coefficients per vertex; p: three coordinates per vertex.
+// The quadrics and positions of the edges `ahead` places on are asked for (0: none).
+std::size_t edge_costs_avx2(const double* q, const double* p, const std::array<std::uint32_t, 2>* e, std::size_t n, double* cost, std::size_t ahead);
+
+}  // namespace detail
+}  // namespace facet
