@@ -54,6 +54,12 @@ struct Lanes {
     return {_mm_cmpeq_pd(z, z)};
   }
   friend Lanes lane_select(Mask m, Lanes a, Lanes b) { return Lanes(_mm_or_pd(_mm_and_pd(m.m, a.v), _mm_andnot_pd(m.m, b.v))); }
+  friend Mask lane_and_not(Mask a, Mask b) { return {_mm_andnot_pd(b.m, a.m)}; }
+  friend Lanes lane_sqrt(Lanes a) { return Lanes(_mm_sqrt_pd(a.v)); }
+  void store(double& first, double& second) const {
+    _mm_storel_pd(&first, v);
+    _mm_storeh_pd(&second, v);
+  }
 };
 #endif
 
@@ -805,23 +811,13 @@ class Decimator {
   static bool has(const std::array<Index, 3>& t, Index v) { return t[0] == v || t[1] == v || t[2] == v; }
 
   bool valid(Index gone, Index keep, const Vec3d& pos) {
-    // Faces that move must not flip or degenerate; each is checked as its list is walked for
-    // the link condition below (every test must pass, so their order does not matter).
+    // The faces that move are listed as the lists are walked for the link condition, and then
+    // tested: none may flip or degenerate (every test must pass, so their order does not matter).
     moved_.clear();
-    // (Inlined where it is called: 1-2% of the time.)
-    auto moves_well = [&](Index moved, const std::array<Index, 3>& t) __attribute__((always_inline)) {
+    auto moves = [&](Index moved, const std::array<Index, 3>& t) {
       // The face's two other vertices, in order after the moving one.
       const int at = t[0] == moved ? 0 : t[1] == moved ? 1 : 2;
-      const Index ia = t[(at + 1) % 3], ib = t[(at + 2) % 3];
-      const Vec3d a = P_[ia], b = P_[ib], from = P_[moved];
-      const Vec3d n0 = (a - from).cross(b - from), n1 = (a - pos).cross(b - pos);
-      const double l0 = n0.norm(), l1 = n1.norm();
-      if (!(l1 > 1e-12 * std::max(l0, (a - pos).squaredNorm()))) return false;
-      // Turned by more than 60°. (At about 80°, the bound before, the bench's Hausdorff error
-      // was 28% higher for spot at 1%, 21% for camelhead at 1%, 15% for the big mesh at 1%.)
-      if (opt_.prevent_flips && l0 > 0 && n0.dot(n1) < flip_cos_ * l0 * l1) return false;
-      moved_.push_back({ia, ib, n1 / l1, l0 > 0 ? Vec3d(n0 / l0) : Vec3d::Zero()});
-      return true;
+      moved_.emplace_back(t[(at + 1) % 3], t[(at + 2) % 3]);
     };
     // The faces on the edge and the vertices opposite it; keep's ring marked.
     const std::uint32_t stamp = next_stamp();
@@ -830,7 +826,7 @@ class Decimator {
       const auto& t = tri_[f];
       for (Index w : t) mark_[w] = stamp;
       if (!has(t, gone)) {
-        if (!moves_well(keep, t)) return false;
+        moves(keep, t);
         continue;
       }
       if (n_opp == 2) return false;  // a third face on the edge
@@ -838,6 +834,7 @@ class Decimator {
       opp[n_opp++] = t[0] ^ t[1] ^ t[2] ^ gone ^ keep;
     }
     if (n_opp == 0) return false;
+    const std::size_t moved_by_keep = moved_.size();
     for (Index k = 0; k < n_opp; ++k) __builtin_prefetch(vface_.data() + vf_[opp[k]].start);  // the collapse edits them
     if (n_opp == 2 && (opp[0] == opp[1] || (boundary_[gone] && boundary_[keep]))) return false;  // twice the same face / would pinch
     if (n_opp == 1) edge[1] = edge[0], opp[1] = opp[0];  // (one face on the edge: the tests below read both)
@@ -851,12 +848,47 @@ class Decimator {
       for (Index w : t)
         if (w != gone && mark_[w] == stamp && w != opp[0] && w != opp[1]) return false;
       spans_gone = spans_gone || (n_opp == 2 && has(t, opp[0]) && has(t, opp[1]));
-      if (!moves_well(gone, t)) return false;
+      moves(gone, t);
     }
     if (spans_gone)
       for (Index f : faces(keep))
         if (has(tri_[f], opp[0]) && has(tri_[f], opp[1])) return false;
-    return !opt_.prevent_flips || folds_ok();
+    return moves_well(keep, gone, moved_by_keep, pos) && (!opt_.prevent_flips || folds_ok());
+  }
+
+  // Whether the faces in moved_ (the first `by_keep` around keep, the others around gone) neither
+  // degenerate nor turn by more than 60° when keep and gone move to pos; their normals go to
+  // moved_. (At about 80°, the bound before, the bench's Hausdorff error was 28% higher for spot
+  // at 1%, 21% for camelhead at 1%, 15% for the big mesh at 1%.) Two faces at a time where there
+  // is SSE2, with the same bits: 1-2% faster than one by one as the lists are walked.
+  bool moves_well(Index keep, Index gone, std::size_t by_keep, const Vec3d& pos) {
+    std::size_t i = 0;
+#if defined(__SSE2__)
+    for (; i + 2 <= moved_.size(); i += 2) {
+      Moved &m0 = moved_[i], &m1 = moved_[i + 1];
+      const Vec3d &from0 = P_[i < by_keep ? keep : gone], &from1 = P_[i + 1 < by_keep ? keep : gone];
+      Lanes from[3], a[3], b[3], to[3], after[3], before[3];
+      for (int k = 0; k < 3; ++k) {
+        from[k] = Lanes::of(from0[k], from1[k]);
+        a[k] = Lanes::of(P_[m0.a][k], P_[m1.a][k]);
+        b[k] = Lanes::of(P_[m0.b][k], P_[m1.b][k]);
+        to[k] = Lanes(pos[k]);
+      }
+      const Lanes::Mask ok = face_move(from, a, b, to, Lanes(flip_cos_), opt_.prevent_flips, after, before);
+      if (!ok[0] || !ok[1]) return false;
+      for (int k = 0; k < 3; ++k) {
+        after[k].store(m0.after[k], m1.after[k]);
+        before[k].store(m0.before[k], m1.before[k]);
+      }
+    }
+#endif
+    for (; i < moved_.size(); ++i) {
+      Moved& m = moved_[i];
+      if (!face_move(P_[i < by_keep ? keep : gone].data(), P_[m.a].data(), P_[m.b].data(), pos.data(), flip_cos_, opt_.prevent_flips,
+                     m.after, m.before))
+        return false;
+    }
+    return true;
   }
 
   // After the move, no two moved faces next to each other may fold onto each other: no
@@ -864,12 +896,14 @@ class Decimator {
   // their third edges as well, which do not move, cost a sixth of the time and changed two of
   // the bench's twenty error figures, both for the worse.)
   struct Moved {  // a face the collapse moves: its other vertices, unit normals after and before
+    Moved(Index a_, Index b_) : a(a_), b(b_) {}  // (the normals: by moves_well)
     Index a, b;
-    Vec3d after, before;
+    double after[3], before[3];
   };
   static bool folds(const Moved& f, const Moved& g) {
-    const double after = f.after.dot(g.after);
-    return after < -0.7 && after < f.before.dot(g.before) - 1e-9;
+    auto dot = [](const double* u, const double* w) { return u[0] * w[0] + u[1] * w[1] + u[2] * w[2]; };
+    const double after = dot(f.after, g.after);
+    return after < -0.7 && after < dot(f.before, g.before) - 1e-9;
   }
   bool folds_ok() {
     // Faces next to each other share one of their moved-around vertices, and in a fan each of

@@ -40,6 +40,8 @@ inline double lane_abs(double a) { return std::abs(a); }
 inline double lane_max(double a, double b) { return std::max(a, b); }
 inline bool lane_finite(double a) { return std::isfinite(a); }
 inline double lane_select(bool m, double a, double b) { return m ? a : b; }
+inline double lane_sqrt(double a) { return std::sqrt(a); }
+inline bool lane_and_not(bool a, bool b) { return a && !b; }
 
 // q: the edge's quadric (its ends' summed), pu and pv its ends' positions.
 template <class T>
@@ -87,6 +89,38 @@ T cheapest_along(const T* q, const T* pu, const T* pv, std::span<const double> t
     for (int k = 0; k < 3; ++k) pos[k] = lane_select(cheaper, p[k], pos[k]);
   }
   return best;
+}
+
+// A face (from, a, b) whose corner `from` moves to `to`: whether it neither degenerates nor (with
+// prevent_flips) turns by more than the angle whose cosine is flip_cos; its unit normals after and
+// before in after[3] and before[3] (before: 0 where it was degenerate). Eigen's cross, norm and
+// dot products, written out in the order Eigen takes them (the same bits as on Vec3d).
+template <class T>
+auto face_move(const T* from, const T* a, const T* b, const T* to, T flip_cos, bool prevent_flips, T* after, T* before) {
+  auto cross = [](const T* u, const T* w, T* out) {
+    out[0] = u[1] * w[2] - u[2] * w[1];
+    out[1] = u[2] * w[0] - u[0] * w[2];
+    out[2] = u[0] * w[1] - u[1] * w[0];
+  };
+  auto dot = [](const T* u, const T* w) { return u[0] * w[0] + u[1] * w[1] + u[2] * w[2]; };
+  T e1[3], e2[3], f1[3], f2[3], n0[3], n1[3];
+  for (int k = 0; k < 3; ++k) {
+    e1[k] = a[k] - from[k];
+    e2[k] = b[k] - from[k];
+    f1[k] = a[k] - to[k];
+    f2[k] = b[k] - to[k];
+  }
+  cross(e1, e2, n0);
+  cross(f1, f2, n1);
+  const T l0 = lane_sqrt(dot(n0, n0)), l1 = lane_sqrt(dot(n1, n1));
+  auto ok = l1 > T(1e-12) * lane_max(l0, dot(f1, f1));
+  const auto was = l0 > T(0);
+  if (prevent_flips) ok = lane_and_not(ok, was & (dot(n0, n1) < flip_cos * l0 * l1));
+  for (int k = 0; k < 3; ++k) {
+    after[k] = n1[k] / l1;
+    before[k] = lane_select(was, n0[k] / l0, T(0));
+  }
+  return ok;
 }
 
 // Where an edge goes whose quadric's minimiser is not usable(): the cheapest of these points.
