@@ -253,9 +253,19 @@ class Decimator {
       Run &A = runs_[0], &B = runs_[1];
       std::size_t i = A.head, j = B.head;
       for (;;) {
-        const bool from_a = i < A.c.size() && (j >= B.c.size() || A.c[i].key <= B.c[j].key);  // (the older first)
-        if (!from_a && j >= B.c.size()) break;
-        Candidate& c = from_a ? A.c[i] : B.c[j];
+        // The cheapest at the runs' heads, the older run's first on ties; where it costs more
+        // than the pool's threshold, the pool's cheapest join the order first.
+        const bool from_a = i < A.c.size() && (j >= B.c.size() || A.c[i].key <= B.c[j].key);
+        constexpr std::uint64_t kNone = std::uint64_t(1) << 32;
+        const std::uint64_t next = from_a ? A.c[i].key : j < B.c.size() ? B.c[j].key : kNone;
+        if (next > threshold_ && pooled_ > 0) {
+          refill();
+          continue;
+        }
+        if (next == kNone) break;
+        Run& run = from_a ? A : B;
+        std::size_t& at = from_a ? i : j;
+        Candidate& c = run.c[at];
         {
           // The ends of the candidates ahead, which come at random (in cost order): their
           // face lists, positions, quadrics and pass stamps 16 ahead, the lists themselves
@@ -263,8 +273,7 @@ class Decimator {
           // also their faces 4 ahead and those faces' corners 2 ahead. A fifth of the time on
           // the million-triangle mesh; the last two would cost the small meshes 5%, the first
           // two cost them nothing. (As a member function, GCC 12 lost the gain.)
-          const BigVector<Candidate>& r = from_a ? A.c : B.c;
-          const std::size_t at = from_a ? i : j;
+          const BigVector<Candidate>& r = run.c;
           if (at + 16 < r.size() && r[at + 16].u != kInvalidIndex) {
             const Candidate& x = r[at + 16];
             __builtin_prefetch(&vf_[x.u]);
@@ -281,7 +290,7 @@ class Decimator {
             __builtin_prefetch(vface_.data() + vf_[x.u].start);
             __builtin_prefetch(vface_.data() + vf_[x.v].start);
           }
-          auto ready = [&](std::size_t k) { return at + k < r.size() && r[at + k].u != kInvalidIndex && !busy_[r[at + k].u] && !busy_[r[at + k].v]; };
+          auto ready = [&](std::size_t n) { return at + n < r.size() && r[at + n].u != kInvalidIndex && !busy_[r[at + n].u] && !busy_[r[at + n].v]; };
           if (beyond_cache_ && ready(4))
             for (Index w : {r[at + 4].u, r[at + 4].v})
               for (Index f : faces(w)) __builtin_prefetch(&tri_[f]);
@@ -299,7 +308,7 @@ class Decimator {
           break;
         }
         if (c.key > cost_stop) break;  // the rest cost more
-        ++(from_a ? i : j);
+        ++at;
         if (c.u == kInvalidIndex || stale(c)) continue;
         if (limited && current++ == rank) limit = c.key;
         if (busy_[c.u] || busy_[c.v]) continue;  // next to a collapse of this pass: the next pass
@@ -577,9 +586,11 @@ class Decimator {
 
   // The pass ends: the vertices it changed are marked, and the plans of the kept vertices'
   // edges join the order (when `replan`). The candidates are two sorted runs, the newer small (the
-  // plans of the last passes); a pass walks them as one. Candidates that went stale are
-  // dropped where a run is rewritten: where the pass went, and when the new plans join the
-  // newer run, or the newer the older (when it has grown to half of it).
+  // plans of the last passes), and a pool of plans dearer than a threshold; a pass walks the
+  // runs as one, and the pool's cheapest join the newer run when the pass comes to the
+  // threshold. Candidates that went stale are dropped where a run is rewritten: where the pass
+  // went, and when the new plans join the newer run, or the newer the older (when it has grown to
+  // half of it); in the pool, when they would join a run, or when most of the pool is stale.
   void end_pass(bool replan) {
     // At the end, or where the live lists (3 per face) fill less than about a fifth of the
     // storage: a rebuild walks every face. (At a half, rebuilt about twice as often, the scans
@@ -600,6 +611,26 @@ class Decimator {
       r.head = w;
     }
     kept_.clear();
+    // The new plans no dearer than the threshold join the newer run; the others wait in the
+    // pool, unsorted, until a pass comes to them (most go stale before: they are sorted and
+    // merged no more; on the scans 4-5% faster than joining the runs all).
+    std::size_t low = 0;
+    for (const Candidate& x : fresh_)
+      if (x.key <= threshold_) fresh_[low++] = x;
+      else {
+        pool_[x.key >> kPoolShift].push_back(x);
+        ++pooled_;
+      }
+    fresh_.resize(low);
+    if (pooled_ > 2 * pool_floor_) {  // (most of the pool has gone stale: it goes)
+      pooled_ = 0;
+      for (std::vector<Candidate>& p : pool_) {
+        p.resize(std::size_t(keep_current_to(p.data(), p.data() + p.size(), p.data()) - p.data()));
+        if (p.capacity() > 2 * p.size() + 1024) p.shrink_to_fit();
+        pooled_ += p.size();
+      }
+      pool_floor_ = std::max<std::size_t>(pooled_, 4096);
+    }
     sort_by_key(fresh_, spare_);
     Run &A = runs_[0], &B = runs_[1];
     merge(B, fresh_.data(), fresh_.data() + fresh_.size());
@@ -610,6 +641,24 @@ class Decimator {
       B.c.clear();
       B.head = B.stop = 0;
     }
+  }
+
+  // The pool's cheapest bucket that still holds current candidates, those sorted, after the newer
+  // run's: the threshold rises to the bucket's top. (A pass asks for it where every candidate left
+  // in the runs costs more than the threshold, so the newer run, which holds none above it, is
+  // through; taking the buckets up to that candidate's at once is the same in time.)
+  void refill() {
+    batch_.clear();
+    for (std::size_t b = threshold_ >> kPoolShift; b < kPoolBuckets && pooled_ > 0 && batch_.empty(); ++b) {
+      std::vector<Candidate>& p = pool_[b];
+      batch_.resize(p.size());
+      batch_.resize(std::size_t(keep_current_to(p.data(), p.data() + p.size(), batch_.data()) - batch_.data()));
+      pooled_ -= p.size();
+      p = std::vector<Candidate>();  // (no plan joins it again)
+      threshold_ = b + 1 == kPoolBuckets ? UINT32_MAX : std::uint32_t(((b + 1) << kPoolShift) - 1);
+    }
+    sort_by_key(batch_, spare_);
+    runs_[1].c.insert(runs_[1].c.end(), batch_.begin(), batch_.end());
   }
 
   // Every edge of the faces, each once, lower end first, from the face lists.
@@ -629,12 +678,19 @@ class Decimator {
       r.c.clear();
       r.head = r.stop = 0;
     }
+    for (auto& p : pool_) p.clear();
+    pooled_ = 0;
     BigVector<Candidate>& order = runs_[0].c;
     order.reserve(edges.size());
     plan_edges(edges.data(), edges.size(), order);
     edges = BigVector<std::array<Index, 2>>();
     sort_by_key(order, spare_);
     spare_ = BigVector<Candidate>();  // (the merges into the newer run need far less)
+    // New plans dearer than an eighth of these wait in the pool (where exactly is of little
+    // moment: a 30th or a half was as fast on the scans). Not beyond the caches: there the pool
+    // was no faster, and its buckets took 15% more memory than plans merged into the runs'
+    // storage.
+    threshold_ = beyond_cache_ || order.empty() ? UINT32_MAX : order[order.size() / 8].key;
   }
 
   // Plans the edges [e, e + n) into `out`, in their order, as candidate() would one by one, but
@@ -1178,6 +1234,13 @@ class Decimator {
   std::vector<Vec2f> tex_values_;
   std::vector<Vec4f> col_values_;
   Run runs_[2];                              // the candidates: older, newer
+  // Candidates dearer than threshold_ (all of the pool's are), by the top bits of their key.
+  static constexpr int kPoolShift = 23;
+  static constexpr std::size_t kPoolBuckets = std::size_t(1) << (32 - kPoolShift);
+  std::vector<Candidate> pool_[kPoolBuckets];  // (not in huge pages: a bucket in use would hold a 2 MiB page each)
+  std::size_t pooled_ = 0, pool_floor_ = 4096;  // candidates in the pool; twice this: the stale go
+  std::uint32_t threshold_ = UINT32_MAX;
+  BigVector<Candidate> batch_;
   BigVector<Candidate> spare_, fresh_;       // scratch; this pass's new plans
   std::uint32_t pass_ = 0;
   static constexpr double kLooseFlipCos = 0.2;  // cos of about 80°
