@@ -874,6 +874,8 @@ class Decimator {
       // The face's two other vertices, in order after the moving one.
       const int at = t[0] == moved ? 0 : t[1] == moved ? 1 : 2;
       moved_.emplace_back(t[(at + 1) % 3], t[(at + 2) % 3]);
+      __builtin_prefetch(&P_[moved_.back().a]);  // (for moves_well, after the walk)
+      __builtin_prefetch(&P_[moved_.back().b]);
     };
     // Gone's faces are read after keep's, whose branches would hold them back: asked for first
     // (1% faster on the scans).
