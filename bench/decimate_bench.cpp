@@ -152,7 +152,7 @@ int main(int argc, char** argv) {
     Mesh m = triangulate(io::read_mesh_file(data + "/" + name));
     m.texcoords.clear();  // geometry only, as every peer here sees it
     m.normals.clear();
-    inputs.push_back({name, std::move(m), 3, 3});
+    inputs.push_back({name, std::move(m), 20, 3});  // (a few ms a run: three were at the mercy of one slow moment)
   }
   {
     // A scan of over a million triangles: the bunny, Loop-subdivided twice.
