@@ -100,11 +100,21 @@ struct Run {
   std::size_t stop = 0;    // how far the pass went
 };
 
-// Sorts by key(x), a 32-bit unsigned: a radix sort, three digits of 11 bits, all counted in
-// one read.
+// Sorts by key(x), a 32-bit unsigned, stably: a radix sort, three digits of 11 bits, all counted
+// in one read; up to 128 by insertion, where clearing and adding up the counts would take longer
+// (the new plans of a pass below the pool's threshold are mostly this few: spot 3-4% faster).
 template <class Vector, class Key>
 void radix_sort(Vector& c, Vector& scratch, Key key) {
   using T = typename Vector::value_type;
+  if (c.size() <= 128) {
+    for (std::size_t i = 1; i < c.size(); ++i) {
+      const T x = c[i];
+      std::size_t j = i;
+      for (; j > 0 && key(c[j - 1]) > key(x); --j) c[j] = c[j - 1];
+      c[j] = x;
+    }
+    return;
+  }
   constexpr int kDigits = 3, kBits = 11;
   constexpr std::uint32_t kMask = (1u << kBits) - 1;
   std::array<std::array<std::size_t, kMask + 1>, kDigits> count{};
