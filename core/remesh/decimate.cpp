@@ -102,7 +102,7 @@ struct Run {
 
 // Sorts by key(x), a 32-bit unsigned, stably: a radix sort, three digits of 11 bits, all counted
 // in one read; up to 128 by insertion, where clearing and adding up the counts would take longer
-// (the new plans of a pass below the pool's threshold are mostly this few: spot 3-4% faster).
+// (the new plans of a pass below the pool's threshold are mostly this few: spot 4-5% faster).
 template <class Vector, class Key>
 void radix_sort(Vector& c, Vector& scratch, Key key) {
   using T = typename Vector::value_type;
@@ -623,7 +623,7 @@ class Decimator {
     kept_.clear();
     // The new plans no dearer than the threshold join the newer run; the others wait in the
     // pool, unsorted, until a pass comes to them (most go stale before: they are sorted and
-    // merged no more; on the scans 4-5% faster than joining the runs all).
+    // merged no more; on the scans 2-5% faster than joining the runs all).
     std::size_t low = 0;
     for (const Candidate& x : fresh_)
       if (x.key <= threshold_) fresh_[low++] = x;
