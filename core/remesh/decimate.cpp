@@ -93,6 +93,17 @@ struct Candidate {
   std::uint32_t born;  // the pass that planned it (0: before the first)
 };
 
+// A face around a vertex, in the vertex's face list: the face and the vertex's place in it,
+// and the face's two other vertices in its order after the vertex. The collapse check reads a
+// vertex's ring from its list alone, without going to the faces, which come at random: a
+// quarter less time for the check.
+struct Corner {
+  Index fk;    // face · 4 + the vertex's place in it (0, 1 or 2)
+  Index a, b;  // the vertices after it in the face
+  Index face() const { return fk >> 2; }
+  int k() const { return int(fk & 3); }
+};
+
 // A sorted run of candidates.
 struct Run {
   BigVector<Candidate> c;  // by key
@@ -158,6 +169,7 @@ class Decimator {
     Mesh triangulated;  // only where the input has polygons, and only here
     if (!input.is_triangle_mesh()) triangulated = triangulate(input);
     const Mesh& tri = input.is_triangle_mesh() ? input : triangulated;
+    if (tri.num_faces() >= (std::size_t(1) << 30)) throw InvalidInput("decimate takes fewer than 2^30 triangles");
     has_tex_ = !tri.texcoords.empty();
     has_col_ = !tri.colors.empty();
     tex_values_ = tri.texcoords.values;
@@ -297,17 +309,17 @@ class Decimator {
           }
           if (at + 8 < r.size() && r[at + 8].u != kInvalidIndex) {
             const Candidate& x = r[at + 8];
-            __builtin_prefetch(vface_.data() + vf_[x.u].start);
-            __builtin_prefetch(vface_.data() + vf_[x.v].start);
+            for (Index w : {x.u, x.v}) {
+              const char* list = reinterpret_cast<const char*>(vface_.data() + vf_[w].start);
+              __builtin_prefetch(list);
+              __builtin_prefetch(list + 64);
+            }
           }
           auto ready = [&](std::size_t n) { return at + n < r.size() && r[at + n].u != kInvalidIndex && !busy_[r[at + n].u] && !busy_[r[at + n].v]; };
-          if (beyond_cache_ && ready(4))
-            for (Index w : {r[at + 4].u, r[at + 4].v})
-              for (Index f : faces(w)) __builtin_prefetch(&tri_[f]);
           if (beyond_cache_ && ready(2))
             for (Index w : {r[at + 2].u, r[at + 2].v})
-              for (Index f : faces(w))
-                for (Index corner : tri_[f]) {  // (for the fold check, the link check, the collapse)
+              for (const Corner& c : faces(w))
+                for (Index corner : {c.a, c.b}) {  // (for the fold check, the link check, the collapse)
                   __builtin_prefetch(&P_[corner]);
                   __builtin_prefetch(&mark_[corner]);
                   __builtin_prefetch(&vf_[corner]);
@@ -384,7 +396,23 @@ class Decimator {
   }
 
  private:
-  std::span<const Index> faces(Index v) const { return {vface_.data() + vf_[v].start, vf_[v].count}; }
+  std::span<const Corner> faces(Index v) const { return {vface_.data() + vf_[v].start, vf_[v].count}; }
+  // The corner of the face f in w's list (w is in f: its list holds it).
+  Corner& corner_of(Index w, Index f) {
+    Corner* const list = vface_.data() + vf_[w].start;
+    const Index n = vf_[w].count;
+    // Eight compares without a branch (the reads stay in the list), where a loop's exit
+    // would be mispredicted.
+    Index at = 0;
+    for (Index k = 0; k < 8; ++k) {
+      const Index i = std::min(k, n - 1);
+      at = list[i].face() == f ? i : at;
+    }
+    for (Index k = 8; k < n; ++k) at = list[k].face() == f ? k : at;
+    return list[at];
+  }
+  // A corner's other two vertices in the order the face holds them.
+  static std::array<Index, 2> in_order(const Corner& c) { return c.k() == 1 ? std::array<Index, 2>{c.b, c.a} : std::array<Index, 2>{c.a, c.b}; }
 
   // Takes the input as it is where it is a manifold without degenerate faces, as most are;
   // fills P_, tri_, the corners' attributes, the face lists, `rim` and `edges`. Otherwise
@@ -419,10 +447,9 @@ class Decimator {
       if (d == 0) continue;  // in no face (the walk below would start from nothing)
       if (d > kMost) return false;
       for (std::size_t i = 0; i < d; ++i) {
-        const auto& t = tri_[fl[i]];
-        const int at = t[0] == v ? 0 : t[1] == v ? 1 : 2;
-        const Index n = next[i] = t[(at + 1) % 3], p = prev[i] = t[(at + 2) % 3];
-        for (Index w : t)
+        const Corner& c = fl[i];
+        const Index n = next[i] = c.a, p = prev[i] = c.b;
+        for (Index w : in_order(c))
           if (w > v && link[w].out_of != v && link[w].in_of != v) edges.push_back({v, w});
         if (link[n].out_of == v || link[p].in_of == v) return false;  // an edge in two faces the same way
         link[n].out_of = v, link[n].out = Index(i);
@@ -479,7 +506,11 @@ class Decimator {
 
   // Vertex-to-face lists, each in face order, after the dead faces are dropped. A collapse
   // writes its kept vertex's new list at the end of the storage; this makes it compact again.
+  // Between two rebuilds the lists are the record of the faces: tri_ is written back from them
+  // first.
   void build_face_lists() {
+    for (Index v = 0; v < vf_.size(); ++v)
+      for (const Corner& c : faces(v)) tri_[c.face()][c.k()] = v;
     std::size_t n = 0;
     for (Index f = 0; f < tri_.size(); ++f) {
       if (!alive_[f]) continue;
@@ -504,27 +535,40 @@ class Decimator {
       sum += std::exchange(vf_[v].count, 0);
     }
     vface_.resize(sum);
-    for (Index f = 0; f < tri_.size(); ++f)
-      for (Index v : tri_[f]) vface_[vf_[v].start + vf_[v].count++] = f;
+    for (Index f = 0; f < tri_.size(); ++f) {
+      const auto& t = tri_[f];
+      for (int k = 0; k < 3; ++k) vface_[vf_[t[k]].start + vf_[t[k]].count++] = {f << 2 | Index(k), t[(k + 1) % 3], t[(k + 2) % 3]};
+    }
+  }
+
+  // The lists made contiguous again, in vertex order, each as it is (the faces keep their
+  // numbers, and the dead theirs, until the lists are built again).
+  void compact_lists() {
+    std::size_t live = 0;
+    for (const FaceList& l : vf_) live += l.count;
+    spare_lists_.resize(live);
+    Corner* out = spare_lists_.data();
+    for (FaceList& l : vf_) {
+      const Corner* from = vface_.data() + l.start;
+      l.start = Index(out - spare_lists_.data());
+      out = std::copy(from, from + l.count, out);
+    }
+    vface_.swap(spare_lists_);
   }
 
   // nb_: the neighbours of v, each with the number of faces it shares with v, in the order
   // they are first met.
   void neighbours(Index v) {
     nb_.clear();
-    for (Index f : faces(v)) meet(v, tri_[f]);
-  }
-  // nb_ takes in the face t of v's.
-  void meet(Index v, const std::array<Index, 3>& t) {
-    for (Index w : t) {
-      if (w == v) continue;
-      Index& at = slot_[w];
-      if (at < nb_.size() && nb_[at].v == w) ++nb_[at].shared;
-      else {
-        at = static_cast<Index>(nb_.size());
-        nb_.push_back({w, 1});
+    for (const Corner& c : faces(v))
+      for (Index w : in_order(c)) {
+        Index& at = slot_[w];
+        if (at < nb_.size() && nb_[at].v == w) ++nb_[at].shared;
+        else {
+          at = static_cast<Index>(nb_.size());
+          nb_.push_back({w, 1});
+        }
       }
-    }
   }
 
   // P_ and tri_ from the V positions pos(v) and the F faces face(f), tex_ and col_ from the
@@ -580,6 +624,8 @@ class Decimator {
     }
     alive_.assign(F, 1);
     alive_faces_ = F;
+    vf_.clear();  // (an earlier load's lists no longer hold)
+    vface_.clear();
     return to;
   }
 
@@ -602,10 +648,11 @@ class Decimator {
   // went, and when the new plans join the newer run, or the newer the older (when it has grown to
   // half of it); in the pool, when they would join a run, or when most of the pool is stale.
   void end_pass(bool replan) {
-    // At the end, or where the live lists (3 per face) fill less than about a fifth of the
-    // storage: a rebuild walks every face. (At a half, rebuilt about twice as often, the scans
-    // took 1-3% more time.)
-    if (!replan || vface_.size() > 14 * alive_faces_ + 1024) build_face_lists();
+    // At the end, the faces are written back from the lists. Where the live lists (3 per face)
+    // fill less than a 10th of the storage, they are copied together. (At a fifth the scans took
+    // 1-3% longer; never, 1-2% longer.)
+    if (!replan) build_face_lists();
+    else if (vface_.size() > 30 * alive_faces_ + 1024) compact_lists();
     if (!replan) {
       pending_.clear();
       return;
@@ -880,50 +927,52 @@ class Decimator {
     // The faces that move are listed as the lists are walked for the link condition, and then
     // tested: none may flip or degenerate (every test must pass, so their order does not matter).
     moved_.clear();
-    auto moves = [&](Index moved, const std::array<Index, 3>& t) {
-      // The face's two other vertices, in order after the moving one.
-      const int at = t[0] == moved ? 0 : t[1] == moved ? 1 : 2;
-      moved_.emplace_back(t[(at + 1) % 3], t[(at + 2) % 3]);
-      __builtin_prefetch(&P_[moved_.back().a]);  // (for moves_well, after the walk)
-      __builtin_prefetch(&P_[moved_.back().b]);
+    auto moves = [&](const Corner& c) {
+      moved_.emplace_back(c.a, c.b);
+      __builtin_prefetch(&P_[c.a]);  // (for moves_well, after the walk)
+      __builtin_prefetch(&P_[c.b]);
     };
-    // Gone's faces are read after keep's, whose branches would hold them back: asked for first
-    // (1% faster on the scans).
-    for (Index f : faces(gone)) __builtin_prefetch(&tri_[f]);
-    // The faces on the edge and the vertices opposite it; keep's ring marked.
+    const auto fg = faces(gone);
+    for (const Corner& c : fg) __builtin_prefetch(&c);  // (keep's branches would hold these loads back)
+    // The faces on the edge give the vertices opposite it; keep's ring is marked.
     const std::uint32_t stamp = next_stamp();
-    Index opp[2], edge[2], n_opp = 0;
-    for (Index f : faces(keep)) {
-      const auto& t = tri_[f];
-      for (Index w : t) mark_[w] = stamp;
-      if (!has(t, gone)) {
-        moves(keep, t);
+    Index opp[2], n_opp = 0;
+    for (const Corner& c : faces(keep)) {
+      mark_[c.a] = mark_[c.b] = stamp;
+      if (c.a != gone && c.b != gone) {
+        moves(c);
         continue;
       }
       if (n_opp == 2) return false;  // a third face on the edge
-      edge[n_opp] = f;
-      opp[n_opp++] = t[0] ^ t[1] ^ t[2] ^ gone ^ keep;
+      opp[n_opp++] = c.a ^ c.b ^ gone;
     }
     if (n_opp == 0) return false;
     const std::size_t moved_by_keep = moved_.size();
     for (Index k = 0; k < n_opp; ++k) __builtin_prefetch(vface_.data() + vf_[opp[k]].start);  // the collapse edits them
     if (n_opp == 2 && (opp[0] == opp[1] || (boundary_[gone] && boundary_[keep]))) return false;  // twice the same face / would pinch
-    if (n_opp == 1) edge[1] = edge[0], opp[1] = opp[0];  // (one face on the edge: the tests below read both)
+    if (n_opp == 1) opp[1] = opp[0];  // (one face on the edge: the tests below read both)
     // Link condition: the vertices next to both ends are exactly the opposite ones. With the
     // vertices it asks the same of edges: a face (gone, o₁, o₂) and a face (keep, o₁, o₂)
     // would become one face twice (a tetrahedron collapsing).
+    auto spans = [&](const Corner& c) { return (c.a == opp[0] && c.b == opp[1]) || (c.a == opp[1] && c.b == opp[0]); };
+    auto shared = [&](Index w) { return mark_[w] == stamp && w != opp[0] && w != opp[1]; };
     bool spans_gone = false;
-    for (Index f : faces(gone)) {
-      if (f == edge[0] || f == edge[1]) continue;
-      const auto& t = tri_[f];
-      for (Index w : t)
-        if (w != gone && mark_[w] == stamp && w != opp[0] && w != opp[1]) return false;
-      spans_gone = spans_gone || (n_opp == 2 && has(t, opp[0]) && has(t, opp[1]));
-      moves(gone, t);
+    for (const Corner& c : fg) {
+      if (c.a == keep || c.b == keep) continue;  // on the edge
+      if (shared(c.a) || shared(c.b)) return false;
+      spans_gone = spans_gone || (n_opp == 2 && spans(c));
+      moves(c);
+      if (beyond_cache_) {  // (the collapse edits their lists)
+        __builtin_prefetch(vface_.data() + vf_[c.a].start);
+        __builtin_prefetch(vface_.data() + vf_[c.b].start);
+      } else {
+        __builtin_prefetch(&vf_[c.a]);
+        __builtin_prefetch(&vf_[c.b]);
+      }
     }
     if (spans_gone)
-      for (Index f : faces(keep))
-        if (has(tri_[f], opp[0]) && has(tri_[f], opp[1])) return false;
+      for (const Corner& c : faces(keep))
+        if (spans(c)) return false;
     return moves_well(keep, gone, moved_by_keep, pos) && (!opt_.prevent_flips || folds_ok());
   }
 
@@ -1016,13 +1065,12 @@ class Decimator {
   void carry_attributes(Index gone, Index keep, const Vec3d& pos) {
     // Attribute of `gone`'s corners once they belong to `keep`.
     Index seam_tex = kInvalidIndex, seam_col = kInvalidIndex;
-    for (Index f : faces(gone))
-      if (has(tri_[f], keep))
-        for (int k = 0; k < 3; ++k)
-          if (tri_[f][k] == keep) {
-            if (has_tex_) seam_tex = tex_[3 * f + k];
-            if (has_col_) seam_col = col_[3 * f + k];
-          }
+    for (const Corner& c : faces(gone))
+      if (c.a == keep || c.b == keep) {  // keep's corner: the one after gone's, or the one after that
+        const Index corner = 3 * c.face() + Index((c.k() + (c.a == keep ? 1 : 2)) % 3);
+        if (has_tex_) seam_tex = tex_[corner];
+        if (has_col_) seam_col = col_[corner];
+      }
     const bool interpolate = !locked_[keep] && !locked_[gone];
     Index new_tex = seam_tex, new_col = seam_col;
     if (interpolate) {
@@ -1044,17 +1092,16 @@ class Decimator {
     }
     // Gone's corners take keep's attributes (off the edge's faces, which go); with
     // interpolation, every corner of keep takes the new values.
-    for (Index moved : {gone, keep})
-      for (Index f : faces(moved)) {
-        const auto& t = tri_[f];
-        if (has(t, gone) && has(t, keep)) continue;
-        if (moved == keep && !interpolate) continue;
-        for (int k = 0; k < 3; ++k)
-          if (t[k] == moved) {
-            if (has_tex_) tex_[3 * f + k] = new_tex;
-            if (has_col_) col_[3 * f + k] = new_col;
-          }
+    for (Index moved : {gone, keep}) {
+      if (moved == keep && !interpolate) continue;
+      const Index other = moved == gone ? keep : gone;
+      for (const Corner& c : faces(moved)) {
+        if (c.a == other || c.b == other) continue;  // on the edge
+        const Index corner = 3 * c.face() + Index(c.k());
+        if (has_tex_) tex_[corner] = new_tex;
+        if (has_col_) col_[corner] = new_col;
       }
+    }
   }
 
   void collapse(Index gone, Index keep, const Vec3d& pos) {
@@ -1068,37 +1115,37 @@ class Decimator {
     const std::size_t start = vface_.size(), most = vf_[gone].count + vf_[keep].count;
     if (vface_.capacity() < start + most) vface_.reserve(std::max(start + most, 2 * vface_.capacity()));
     vface_.resize(start + most);
-    Index* merged = vface_.data() + start;
+    Corner* merged = vface_.data() + start;
     const auto fg = faces(gone), fk = faces(keep);  // (after the storage has grown)
     for (auto i = fg.begin(), j = fk.begin(); i != fg.end() || j != fk.end();) {
-      const bool of_gone = j == fk.end() || (i != fg.end() && *i <= *j);
-      const bool of_keep = i == fg.end() || (j != fk.end() && *j <= *i);
-      const Index f = of_gone ? *i : *j;
+      const bool of_gone = j == fk.end() || (i != fg.end() && i->face() <= j->face());
+      const bool of_keep = i == fg.end() || (j != fk.end() && j->face() <= i->face());
+      const Corner c = of_gone ? *i : *j;
+      const Index f = c.face();
       i += of_gone;
       j += of_keep;
-      if (of_gone && of_keep) {  // on the edge
+      if (of_gone && of_keep) {  // on the edge: out of the opposite vertex's list too
         alive_[f] = 0;
         --alive_faces_;
-        for (Index w : tri_[f])
-          if (w != gone && w != keep) {
-            // f out of w's list, which keeps its order: without branches or a call to memmove
-            // (the lists are short).
-            Index* const list = vface_.data() + vf_[w].start;
-            const Index n = vf_[w].count--;
-            Index kept = 0;
-            for (Index k = 0; k < n; ++k) {
-              const Index g = list[k];
-              list[kept] = g;
-              kept += g != f;
-            }
-          }
+        const Index w = c.a == keep ? c.b : c.a;
+        // f out of w's list, which keeps its order: without branches or a call to memmove
+        // (the lists are short).
+        Corner* const list = vface_.data() + vf_[w].start;
+        const Index n = vf_[w].count--;
+        Index kept = 0;
+        for (Index k = 0; k < n; ++k) {
+          const Corner g = list[k];
+          list[kept] = g;
+          kept += g.face() != f;
+        }
         continue;
       }
-      if (of_gone)
-        for (Index& w : tri_[f])
-          if (w == gone) w = keep;
-      *merged++ = f;
-      for (Index w : tri_[f])
+      if (of_gone) {  // the face (gone, a, b) becomes (keep, a, b): a's corner is (b, gone), b's (gone, a)
+        corner_of(c.a, f).b = keep;
+        corner_of(c.b, f).a = keep;
+      }
+      *merged++ = c;
+      for (Index w : in_order(c))
         if (mark_[w] != met) {
           mark_[w] = met;
           busy_[w] = 1;
@@ -1137,12 +1184,11 @@ class Decimator {
   double mean_edge(Index v) const {
     double sum = 0;
     std::size_t n = 0;
-    for (Index f : faces(v))
-      for (Index w : tri_[f])
-        if (w != v) {
-          sum += (P_[w] - P_[v]).norm();
-          ++n;
-        }
+    for (const Corner& c : faces(v))
+      for (Index w : in_order(c)) {
+        sum += (P_[w] - P_[v]).norm();
+        ++n;
+      }
     return n ? sum / double(n) : 0.0;
   }
   double view_priority(Index v) const {
@@ -1242,7 +1288,7 @@ class Decimator {
     Index start, count;  // in vface_
   };
   BigVector<FaceList> vf_;  // vertex-to-face lists
-  BigVector<Index> vface_;
+  BigVector<Corner> vface_, spare_lists_;
   BigVector<Quadric> Q_;
   bool has_tex_ = false, has_col_ = false;
   std::vector<Index> tex_, col_, ref_tex_, ref_col_;
