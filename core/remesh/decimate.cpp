@@ -108,7 +108,8 @@ struct Corner {
 struct Run {
   BigVector<Candidate> c;  // by key
   std::size_t head = 0;    // before it: gone
-  std::size_t stop = 0;    // how far the pass went
+  std::size_t stop = 0;    // how far the passes went
+  std::size_t reached = 0; // how far the last pass went
 };
 
 // Sorts by key(x), a 32-bit unsigned, stably: a radix sort, three digits of 11 bits, all counted
@@ -333,7 +334,10 @@ class Decimator {
         ++at;
         if (c.u == kInvalidIndex || stale(c)) continue;
         if (limited && current++ == rank) limit = c.key;
-        if (busy_[c.u] || busy_[c.v]) continue;  // next to a collapse of this pass: the next pass
+        if (busy_[c.u] || busy_[c.v]) {  // next to a collapse of this pass: the next pass
+          held_[from_a ? 0 : 1].push_back(at - 1);
+          continue;
+        }
         Index keep, gone;
         Vec3d pos;
         double cost = 0;  // (set wherever target_of succeeds; GCC cannot tell once it is inlined)
@@ -352,6 +356,8 @@ class Decimator {
         }
         if (alive_faces_ <= target) break;
       }
+      A.reached = i;
+      B.reached = j;
       A.stop = std::max(A.stop, i);
       B.stop = std::max(B.stop, j);
       return made;
@@ -655,16 +661,21 @@ class Decimator {
     else if (vface_.size() > 30 * alive_faces_ + 1024) compact_lists();
     if (!replan) {
       pending_.clear();
+      for (auto& h : held_) h.clear();
       return;
     }
     plan_pending();
     for (Index v : kept_) changed_[v] = pass_;
     for (Index v : gone_) changed_[v] = pass_;
     gone_.clear();
-    for (Run& r : runs_) {  // what the pass went over: the current kept, in order, at its end
+    for (int k = 0; k < 2; ++k) {  // what the passes went over: the current kept, in order, at its end
+      Run& r = runs_[k];
       std::size_t w = r.stop;
-      for (std::size_t i = r.stop; i-- > r.head;)
+      for (std::size_t i = r.stop; i-- > r.reached;)  // (an earlier pass's, which this one did not reach)
         if (r.c[i].u != kInvalidIndex && !stale(r.c[i])) r.c[--w] = r.c[i];
+      for (auto i = held_[k].rbegin(); i != held_[k].rend(); ++i)  // this pass's: the held back alone
+        if (!stale(r.c[*i])) r.c[--w] = r.c[*i];
+      held_[k].clear();
       r.head = w;
     }
     kept_.clear();
@@ -1310,6 +1321,7 @@ class Decimator {
   std::vector<std::uint8_t> busy_;           // vertices next to a collapse of this pass (small: in cache)
   BigVector<std::uint32_t> changed_;         // per vertex: the last pass that moved or removed it
   std::vector<Index> kept_, gone_;           // this pass's kept and removed vertices
+  std::vector<std::size_t> held_[2];         // where this pass's candidates next to its collapses are, by run
   struct Neighbour {
     Index v;
     int shared;  // faces
