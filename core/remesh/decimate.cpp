@@ -984,6 +984,11 @@ class Decimator {
     if (spans_gone)
       for (const Corner& c : faces(keep))
         if (spans(c)) return false;
+    if (!beyond_cache_)
+      for (std::size_t i = moved_by_keep; i < moved_.size(); ++i) {  // (asked for above: their lists now)
+        __builtin_prefetch(vface_.data() + vf_[moved_[i].a].start);
+        __builtin_prefetch(vface_.data() + vf_[moved_[i].b].start);
+      }
     return moves_well(keep, gone, moved_by_keep, pos) && (!opt_.prevent_flips || folds_ok());
   }
 
