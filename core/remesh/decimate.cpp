@@ -744,7 +744,7 @@ class Decimator {
   void plan(BigVector<std::array<Index, 2>> edges) {
     for (Run& r : runs_) {
       r.c.clear();
-      r.head = r.stop = 0;
+      r.head = r.stop = r.reached = 0;
     }
     for (auto& p : pool_) p.clear();
     pooled_ = 0;
@@ -752,13 +752,35 @@ class Decimator {
     order.reserve(edges.size());
     plan_edges(edges.data(), edges.size(), order);
     edges = BigVector<std::array<Index, 2>>();
+    // Plans dearer than an eighth of these wait in the pool (where exactly is of little moment:
+    // a 30th or a half was as fast on the scans), these from the start: only the cheapest eighth
+    // is sorted now (most of the others go stale before a pass comes to them). Not beyond the
+    // caches: there the pool was no faster, and its buckets took 15% more memory than plans
+    // merged into the runs' storage.
+    threshold_ = UINT32_MAX;
+    if (!beyond_cache_ && !order.empty()) {
+      std::vector<std::uint32_t> keys(order.size());
+      std::array<std::size_t, kPoolBuckets> count{};
+      for (std::size_t i = 0; i < order.size(); ++i) {
+        keys[i] = order[i].key;
+        ++count[order[i].key >> kPoolShift];
+      }
+      const auto nth = keys.begin() + std::ptrdiff_t(keys.size() / 8);
+      std::nth_element(keys.begin(), nth, keys.end());
+      threshold_ = *nth;
+      for (std::size_t b = (threshold_ >> kPoolShift) + 1; b < kPoolBuckets; ++b) pool_[b].reserve(count[b]);
+      std::size_t low = 0;
+      for (const Candidate& x : order)
+        if (x.key <= threshold_) order[low++] = x;
+        else {
+          pool_[x.key >> kPoolShift].push_back(x);
+          ++pooled_;
+        }
+      order.resize(low);
+      pool_floor_ = std::max<std::size_t>(pooled_, 4096);
+    }
     sort_by_key(order, spare_);
     spare_ = BigVector<Candidate>();  // (the merges into the newer run need far less)
-    // New plans dearer than an eighth of these wait in the pool (where exactly is of little
-    // moment: a 30th or a half was as fast on the scans). Not beyond the caches: there the pool
-    // was no faster, and its buckets took 15% more memory than plans merged into the runs'
-    // storage.
-    threshold_ = beyond_cache_ || order.empty() ? UINT32_MAX : order[order.size() / 8].key;
   }
 
   // Plans the edges [e, e + n) into `out`, in their order, as candidate() would one by one, but
