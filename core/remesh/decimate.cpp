@@ -540,26 +540,47 @@ class Decimator {
       vf_[v].start = sum;
       sum += std::exchange(vf_[v].count, 0);
     }
+    vface_.reserve(std::size_t(sum) + sum / 4 + 1024);  // (room for the collapses' new lists)
     vface_.resize(sum);
     for (Index f = 0; f < tri_.size(); ++f) {
       const auto& t = tri_[f];
       for (int k = 0; k < 3; ++k) vface_[vf_[t[k]].start + vf_[t[k]].count++] = {f << 2 | Index(k), t[(k + 1) % 3], t[(k + 2) % 3]};
     }
+    layout_.resize(V);
+    for (Index v = 0; v < V; ++v) layout_[v] = v;
+    laid_out_ = sum;
+    appended_.clear();
   }
 
-  // The lists made contiguous again, in vertex order, each as it is (the faces keep their
-  // numbers, and the dead theirs, until the lists are built again).
+  // The lists moved together in place, in the order they lie in the storage, each as it is
+  // (the faces keep their numbers, and the dead theirs, until the lists are built again). Up to
+  // laid_out_, the lists lie in the order of layout_; after it, in the order of appended_, where
+  // a list still starts where it was appended. (Copied to a second store instead, the bench's
+  // million-triangle mesh took a third more peak memory.)
   void compact_lists() {
-    std::size_t live = 0;
-    for (const FaceList& l : vf_) live += l.count;
-    spare_lists_.resize(live);
-    Corner* out = spare_lists_.data();
-    for (FaceList& l : vf_) {
-      const Corner* from = vface_.data() + l.start;
-      l.start = Index(out - spare_lists_.data());
-      out = std::copy(from, from + l.count, out);
-    }
-    vface_.swap(spare_lists_);
+    Corner* const base = vface_.data();
+    Index to = 0;
+    auto move = [&](Index v) {
+      FaceList& l = vf_[v];
+      if (l.start != to) std::memmove(static_cast<void*>(base + to), base + l.start, l.count * sizeof(Corner));
+      l.start = to;
+      to += l.count;
+    };
+    std::size_t n = 0;
+    for (Index v : layout_)
+      if (vf_[v].count > 0 && vf_[v].start < laid_out_) {
+        move(v);
+        layout_[n++] = v;
+      }
+    layout_.resize(n);
+    for (const auto& [v, at] : appended_)
+      if (vf_[v].count > 0 && vf_[v].start == at) {
+        move(v);
+        layout_.push_back(v);
+      }
+    appended_.clear();
+    laid_out_ = to;
+    vface_.resize(to);
   }
 
   // nb_: the neighbours of v, each with the number of faces it shares with v, in the order
@@ -654,11 +675,11 @@ class Decimator {
   // went, and when the new plans join the newer run, or the newer the older (when it has grown to
   // half of it); in the pool, when they would join a run, or when most of the pool is stale.
   void end_pass(bool replan) {
-    // At the end, the faces are written back from the lists. Where the live lists (3 per face)
-    // fill less than a 10th of the storage, they are copied together. (At a fifth the scans took
-    // 1-3% longer; never, 1-2% longer.)
+    // At the end, the faces are written back from the lists. Within the caches, the lists are
+    // moved together where the live ones (3 per face) fill less than a 10th of the storage.
+    // (At a fifth the scans took 1-3% longer; never, 1-2% longer.)
     if (!replan) build_face_lists();
-    else if (vface_.size() > 30 * alive_faces_ + 1024) compact_lists();
+    else if (!beyond_cache_ && vface_.size() > 30 * alive_faces_ + 1024) compact_lists();
     if (!replan) {
       pending_.clear();
       for (auto& h : held_) h.clear();
@@ -1151,9 +1172,19 @@ class Decimator {
     // manifold, so each is in at most two faces), in the order neighbours() would meet them.
     const std::uint32_t met = next_stamp();
     mark_[keep] = met;
-    const std::size_t start = vface_.size(), most = vf_[gone].count + vf_[keep].count;
-    if (vface_.capacity() < start + most) vface_.reserve(std::max(start + most, 2 * vface_.capacity()));
+    std::size_t start = vface_.size();
+    const std::size_t most = vf_[gone].count + vf_[keep].count;
+    if (vface_.capacity() < start + most) {
+      // Full. Beyond the caches: the lists moved together where they fill at most three
+      // quarters of it, which after the first time is always (a collapse takes 6 corners
+      // away), otherwise half as much room again; the peak memory stays near the lists' first
+      // size. Within them, twice the room (moved together here, 1-3% slower).
+      if (beyond_cache_ && 4 * (3 * alive_faces_ + most) <= 3 * vface_.capacity()) compact_lists();
+      else vface_.reserve(std::max(start + most, beyond_cache_ ? vface_.capacity() + vface_.capacity() / 2 : 2 * vface_.capacity()));
+      start = vface_.size();
+    }
     vface_.resize(start + most);
+    appended_.push_back({keep, Index(start)});
     Corner* merged = vface_.data() + start;
     const auto fg = faces(gone), fk = faces(keep);  // (after the storage has grown)
     for (auto i = fg.begin(), j = fk.begin(); i != fg.end() || j != fk.end();) {
@@ -1327,7 +1358,10 @@ class Decimator {
     Index start, count;  // in vface_
   };
   BigVector<FaceList> vf_;  // vertex-to-face lists
-  BigVector<Corner> vface_, spare_lists_;
+  BigVector<Corner> vface_;
+  std::vector<Index> layout_;  // the vertices whose lists lie before laid_out_, in that order
+  std::size_t laid_out_ = 0;
+  std::vector<std::pair<Index, Index>> appended_;  // the lists written after it: (vertex, start), in order
   BigVector<Quadric> Q_;
   bool has_tex_ = false, has_col_ = false;
   std::vector<Index> tex_, col_, ref_tex_, ref_col_;
