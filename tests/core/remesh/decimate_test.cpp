@@ -230,6 +230,29 @@ TEST(Decimate, MessyInputsReachTheTarget) {
 // Clean manifold input is taken as it is; anything else goes through the half-edge mesh's
 // repair first. Each defect here must be seen, or the collapses around it would make the
 // output non-manifold.
+TEST(Decimate, MeshesBeyondTheCachesKeepTheirPromises) {
+  // 164 k vertices: their positions and quadrics are over 16 MiB, so the collapses take the
+  // path for meshes beyond the caches (plans made right away, deeper prefetches, no pool, the
+  // face lists moved together in place when their storage is full).
+  const Mesh in = testing::icosphere(7);
+  ASSERT_GT(in.num_vertices() * (3 + 10) * sizeof(double), std::size_t(16) << 20);
+  const auto before = report_of(in);
+  for (double ratio : {0.1, 0.01}) {
+    DecimateOptions o;
+    o.target_ratio = ratio;
+    const auto r = run(in, o);
+    const auto after = report_of(r.mesh);
+    const double target = ratio * double(in.num_faces());
+    EXPECT_LE(std::abs(double(r.mesh.num_faces()) - target), 0.01 * target + 2) << ratio;
+    EXPECT_TRUE(after.closed) << ratio;
+    EXPECT_TRUE(after.manifold) << ratio;
+    EXPECT_EQ(after.genus, 0) << ratio;
+    EXPECT_EQ(after.degenerate_faces, 0u) << ratio;
+    EXPECT_NEAR(after.volume, before.volume, 0.02 * before.volume) << ratio;
+    EXPECT_GT(min_dihedral_dot(r.mesh), -0.9) << ratio;
+  }
+}
+
 TEST(Decimate, FewFacesLeftRelaxTheTurnBound) {
   // Where every collapse left would turn a face by more than 60°, the bound relaxes to about
   // 80° and the decimation goes on: the bunny, with its holes, to 20 faces. (With 60°
