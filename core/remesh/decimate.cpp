@@ -98,6 +98,8 @@ struct Candidate {
 // vertex's ring from its list alone, without going to the faces, which come at random: a
 // quarter less time for the check.
 struct Corner {
+  Corner() {}  // (uninitialised: a collapse sizes the storage for a new list before it writes it)
+  Corner(Index fk_, Index a_, Index b_) : fk(fk_), a(a_), b(b_) {}
   Index fk;    // face · 4 + the vertex's place in it (0, 1 or 2)
   Index a, b;  // the vertices after it in the face
   Index face() const { return fk >> 2; }
