@@ -455,11 +455,14 @@ class Decimator {
       const std::size_t d = fl.size();
       if (d == 0) continue;  // in no face (the walk below would start from nothing)
       if (d > kMost) return false;
+      std::size_t found = 0;
       for (std::size_t i = 0; i < d; ++i) {
         const Corner& c = fl[i];
         const Index n = next[i] = c.a, p = prev[i] = c.b;
-        for (Index w : in_order(c))
-          if (w > v && link[w].out_of != v && link[w].in_of != v) edges.push_back({v, w});
+        for (Index w : in_order(c)) {  // (written without a branch, which went either way at random)
+          found_[found] = {v, w};
+          found += (w > v) & (link[w].out_of != v) & (link[w].in_of != v);
+        }
         if (link[n].out_of == v || link[p].in_of == v) return false;  // an edge in two faces the same way
         link[n].out_of = v, link[n].out = Index(i);
         link[p].in_of = v, link[p].in = Index(i);
@@ -478,9 +481,11 @@ class Decimator {
         ++seen;
       }
       if (seen != d) return false;
+      edges.insert(edges.end(), found_, found_ + found);
     }
     return true;
   }
+  std::array<Index, 2> found_[130];  // load_manifold's edges of a vertex (two per face, and one more)
 
   // Any other input: through the half-edge mesh, which cuts non-manifold edges and vertices,
   // and drops degenerate faces.
