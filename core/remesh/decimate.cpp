@@ -335,12 +335,18 @@ class Decimator {
         }
         if (c.key > cost_stop) break;  // the rest cost more
         ++at;
-        if (c.u == kInvalidIndex || stale(c)) continue;
-        if (limited && current++ == rank) limit = c.key;
-        if (busy_[c.u] || busy_[c.v]) {  // next to a collapse of this pass: the next pass
-          held_[from_a ? 0 : 1].push_back(at - 1);
-          continue;
-        }
+        // Dropped or stale: passed over; next to a collapse of this pass: held back for the
+        // next. Without a branch but the one to the collapse (each way went at random: 1-2.5%).
+        const bool now = is_current(c);
+        const Index u = now ? c.u : 0, v = now ? c.v : 0;
+        const bool held = now & (busy_[u] | busy_[v]);
+        limit = limited & now & (current == rank) ? c.key : limit;
+        current += now;
+        const int k = from_a ? 0 : 1;
+        if (held_n_[k] == held_[k].size()) held_[k].resize(2 * held_[k].size() + 256);
+        held_[k][held_n_[k]] = at - 1;
+        held_n_[k] += held;
+        if (!now || held) continue;
         Index keep, gone;
         Vec3d pos;
         double cost = 0;  // (set wherever target_of succeeds; GCC cannot tell once it is inlined)
@@ -697,7 +703,7 @@ class Decimator {
     else if (!beyond_cache_ && vface_.size() > 30 * alive_faces_ + 1024) compact_lists();
     if (!replan) {
       pending_.clear();
-      for (auto& h : held_) h.clear();
+      held_n_[0] = held_n_[1] = 0;
       return;
     }
     plan_pending();
@@ -711,9 +717,9 @@ class Decimator {
         if (r.c[i].u != kInvalidIndex && !stale(r.c[i])) r.c[--w] = r.c[i];
       // This pass's: the held back alone, as they are (those gone stale are dropped where the
       // next pass comes to them: 1-2% faster than asking here).
-      for (auto i = held_[k].rbegin(); i != held_[k].rend(); ++i)
-        r.c[--w] = r.c[*i];
-      held_[k].clear();
+      for (std::size_t i = held_n_[k]; i-- > 0;)
+        r.c[--w] = r.c[held_[k][i]];
+      held_n_[k] = 0;
       r.head = w;
     }
     kept_.clear();
@@ -1399,7 +1405,8 @@ class Decimator {
   std::vector<std::uint8_t> busy_;           // vertices next to a collapse of this pass (small: in cache)
   BigVector<std::uint32_t> changed_;         // per vertex: the last pass that moved or removed it
   std::vector<Index> kept_, gone_;           // this pass's kept and removed vertices
-  std::vector<std::size_t> held_[2];         // where this pass's candidates next to its collapses are, by run
+  std::vector<std::size_t> held_[2];         // where this pass's candidates next to its collapses are, by run: the first held_n_
+  std::size_t held_n_[2] = {0, 0};
   struct Neighbour {
     Index v;
     int shared;  // faces
