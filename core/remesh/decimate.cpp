@@ -1004,9 +1004,12 @@ class Decimator {
   bool valid(Index gone, Index keep, const Vec3d& pos) {
     // The faces that move are listed as the lists are walked for the link condition, and then
     // tested: none may flip or degenerate (every test must pass, so their order does not matter).
-    moved_.clear();
+    // (By place: the walk of keep's list writes every face, and counts the moved ones.)
+    if (moved_.size() < std::size_t(vf_[keep].count) + vf_[gone].count) moved_.resize(2 * (std::size_t(vf_[keep].count) + vf_[gone].count));
+    Moved* const moved = moved_.data();
+    std::size_t n = 0;
     auto moves = [&](const Corner& c) {
-      moved_.emplace_back(c.a, c.b);
+      moved[n++] = Moved(c.a, c.b);
       __builtin_prefetch(&P_[c.a]);  // (for moves_well, after the walk)
       __builtin_prefetch(&P_[c.b]);
     };
@@ -1014,18 +1017,19 @@ class Decimator {
     for (const Corner& c : fg) __builtin_prefetch(&c);  // (keep's branches would hold these loads back)
     // The faces on the edge give the vertices opposite it; keep's ring is marked.
     const std::uint32_t stamp = next_stamp();
-    Index opp[2], n_opp = 0;
-    for (const Corner& c : faces(keep)) {
+    Index opp[3], n_opp = 0;
+    for (const Corner& c : faces(keep)) {  // (without a branch on whether the face is on the edge, which went at random)
       mark_[c.a] = mark_[c.b] = stamp;
-      if (c.a != gone && c.b != gone) {
-        moves(c);
-        continue;
-      }
-      if (n_opp == 2) return false;  // a third face on the edge
-      opp[n_opp++] = c.a ^ c.b ^ gone;
+      const bool on_edge = (c.a == gone) | (c.b == gone);
+      moved[n] = Moved(c.a, c.b);
+      __builtin_prefetch(&P_[c.a]);  // (for moves_well, after the walk)
+      __builtin_prefetch(&P_[c.b]);
+      n += !on_edge;
+      opp[std::min<Index>(n_opp, 2)] = c.a ^ c.b ^ gone;
+      n_opp += on_edge;
     }
-    if (n_opp == 0) return false;
-    const std::size_t moved_by_keep = moved_.size();
+    if (n_opp == 0 || n_opp > 2) return false;  // no face on the edge / a third
+    const std::size_t moved_by_keep = n;
     for (Index k = 0; k < n_opp; ++k) __builtin_prefetch(vface_.data() + vf_[opp[k]].start);  // the collapse edits them
     if (n_opp == 2 && (opp[0] == opp[1] || (boundary_[gone] && boundary_[keep]))) return false;  // twice the same face / would pinch
     if (n_opp == 1) opp[1] = opp[0];  // (one face on the edge: the tests below read both)
@@ -1052,10 +1056,11 @@ class Decimator {
       for (const Corner& c : faces(keep))
         if (spans(c)) return false;
     if (!beyond_cache_)
-      for (std::size_t i = moved_by_keep; i < moved_.size(); ++i) {  // (asked for above: their lists now)
+      for (std::size_t i = moved_by_keep; i < n; ++i) {  // (asked for above: their lists now)
         __builtin_prefetch(vface_.data() + vf_[moved_[i].a].start);
         __builtin_prefetch(vface_.data() + vf_[moved_[i].b].start);
       }
+    n_moved_ = n;
     return moves_well(keep, gone, moved_by_keep, pos) && (!opt_.prevent_flips || folds_ok());
   }
 
@@ -1067,7 +1072,7 @@ class Decimator {
   bool moves_well(Index keep, Index gone, std::size_t by_keep, const Vec3d& pos) {
     std::size_t i = 0;
 #if defined(__SSE2__)
-    for (; i + 2 <= moved_.size(); i += 2) {
+    for (; i + 2 <= n_moved_; i += 2) {
       Moved &m0 = moved_[i], &m1 = moved_[i + 1];
       const Vec3d &from0 = P_[i < by_keep ? keep : gone], &from1 = P_[i + 1 < by_keep ? keep : gone];
       Lanes from[3], a[3], b[3], to[3], after[3], before[3];
@@ -1085,7 +1090,7 @@ class Decimator {
       }
     }
 #endif
-    for (; i < moved_.size(); ++i) {
+    for (; i < n_moved_; ++i) {
       Moved& m = moved_[i];
       if (!face_move(P_[i < by_keep ? keep : gone].data(), P_[m.a].data(), P_[m.b].data(), pos.data(), flip_cos_, opt_.prevent_flips,
                      m.after, m.before))
@@ -1099,6 +1104,7 @@ class Decimator {
   // their third edges as well, which do not move, cost a sixth of the time and changed two of
   // the bench's twenty error figures, both for the worse.)
   struct Moved {  // a face the collapse moves: its other vertices, unit normals after and before
+    Moved() {}
     Moved(Index a_, Index b_) : a(a_), b(b_) {}  // (the normals: by moves_well)
     Index a, b;
     double after[3], before[3];
@@ -1113,7 +1119,7 @@ class Decimator {
     // those has two of the faces: they are paired through it (slot_ holds the first face;
     // mark_ says whether one or two were met). A third face at a vertex: every pair is tried.
     const std::uint32_t once = next_stamp(), twice = next_stamp();
-    for (std::size_t i = 0; i < moved_.size(); ++i)
+    for (std::size_t i = 0; i < n_moved_; ++i)
       for (Index w : {moved_[i].a, moved_[i].b}) {
         if (mark_[w] == twice) return folds_ok_all();
         if (mark_[w] != once) {
@@ -1127,8 +1133,8 @@ class Decimator {
     return true;
   }
   bool folds_ok_all() const {
-    for (std::size_t i = 0; i < moved_.size(); ++i)
-      for (std::size_t j = i + 1; j < moved_.size(); ++j) {
+    for (std::size_t i = 0; i < n_moved_; ++i)
+      for (std::size_t j = i + 1; j < n_moved_; ++j) {
         const Moved &f = moved_[i], &g = moved_[j];
         if ((f.a == g.a || f.a == g.b || f.b == g.a || f.b == g.b) && folds(f, g)) return false;
       }
@@ -1416,7 +1422,8 @@ class Decimator {
   BigVector<Index> slot_;          // per vertex: its place in nb_ (when nb_ agrees), or the fold check's first face
   BigVector<std::uint32_t> mark_;  // per vertex: the stamp of the last check (link or fold) that marked it
   std::uint32_t stamp_ = 0;
-  std::vector<Moved> moved_;
+  std::vector<Moved> moved_;  // the first n_moved_
+  std::size_t n_moved_ = 0;
   const bool avx2_ = detail::has_avx2_edge_costs();
   std::vector<double> costs_;  // plan_edges' scratch
   double max_eye_ = 0, max_len_ = 0;
