@@ -277,23 +277,20 @@ class Decimator {
       std::uint32_t limit = UINT32_MAX;
       stopped = false;
       Run &A = runs_[0], &B = runs_[1];
-      std::size_t place[2] = {A.head, B.head};  // in each run
+      std::size_t i = A.head, j = B.head;
       for (;;) {
         // The cheapest at the runs' heads, the older run's first on ties; where it costs more
-        // than the pool's threshold, the pool's cheapest join the order first. (Which run, by
-        // index rather than by a branch, which went either way at random.)
+        // than the pool's threshold, the pool's cheapest join the order first.
+        const bool from_a = i < A.c.size() && (j >= B.c.size() || A.c[i].key <= B.c[j].key);
         constexpr std::uint64_t kNone = std::uint64_t(1) << 32;
-        const std::uint64_t ka = place[0] < A.c.size() ? A.c[place[0]].key : kNone;
-        const std::uint64_t kb = place[1] < B.c.size() ? B.c[place[1]].key : kNone;
-        const int k = ka <= kb ? 0 : 1;
-        const std::uint64_t next = k ? kb : ka;
+        const std::uint64_t next = from_a ? A.c[i].key : j < B.c.size() ? B.c[j].key : kNone;
         if (next > threshold_ && pooled_ > 0) {
           refill();
           continue;
         }
         if (next == kNone) break;
-        Run& run = runs_[k];
-        std::size_t& at = place[k];
+        Run& run = from_a ? A : B;
+        std::size_t& at = from_a ? i : j;
         Candidate& c = run.c[at];
         {
           // The ends of the candidates ahead, which come at random (in cost order): their
@@ -345,6 +342,7 @@ class Decimator {
         const bool held = now & (busy_[u] | busy_[v]);
         limit = limited & now & (current == rank) ? c.key : limit;
         current += now;
+        const int k = from_a ? 0 : 1;
         if (held_n_[k] == held_[k].size()) held_[k].resize(2 * held_[k].size() + 256);
         held_[k][held_n_[k]] = at - 1;
         held_n_[k] += held;
@@ -367,10 +365,10 @@ class Decimator {
         }
         if (alive_faces_ <= target) break;
       }
-      for (int k = 0; k < 2; ++k) {
-        runs_[k].reached = place[k];
-        runs_[k].stop = std::max(runs_[k].stop, place[k]);
-      }
+      A.reached = i;
+      B.reached = j;
+      A.stop = std::max(A.stop, i);
+      B.stop = std::max(B.stop, j);
       return made;
     };
     while (alive_faces_ > target) {
