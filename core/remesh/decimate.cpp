@@ -1004,26 +1004,27 @@ class Decimator {
   bool valid(Index gone, Index keep, const Vec3d& pos) {
     // The faces that move are listed as the lists are walked for the link condition, and then
     // tested: none may flip or degenerate (every test must pass, so their order does not matter).
-    // The walks have no branch on whether a face is on the edge, which goes either way at random
-    // (4.5-7% faster): each face is written to moved_, and counted where it moves.
+    // (By place: the walk of keep's list writes every face, and counts the moved ones.)
     if (moved_.size() < std::size_t(vf_[keep].count) + vf_[gone].count) moved_.resize(2 * (std::size_t(vf_[keep].count) + vf_[gone].count));
     Moved* const moved = moved_.data();
     std::size_t n = 0;
-    auto list = [&](const Corner& c, bool moves) {
-      moved[n] = Moved(c.a, c.b);
+    auto moves = [&](const Corner& c) {
+      moved[n++] = Moved(c.a, c.b);
       __builtin_prefetch(&P_[c.a]);  // (for moves_well, after the walk)
       __builtin_prefetch(&P_[c.b]);
-      n += moves;
     };
     const auto fg = faces(gone);
     for (const Corner& c : fg) __builtin_prefetch(&c);  // (keep's branches would hold these loads back)
     // The faces on the edge give the vertices opposite it; keep's ring is marked.
     const std::uint32_t stamp = next_stamp();
     Index opp[3], n_opp = 0;
-    for (const Corner& c : faces(keep)) {
+    for (const Corner& c : faces(keep)) {  // (without a branch on whether the face is on the edge, which went at random)
       mark_[c.a] = mark_[c.b] = stamp;
       const bool on_edge = (c.a == gone) | (c.b == gone);
-      list(c, !on_edge);
+      moved[n] = Moved(c.a, c.b);
+      __builtin_prefetch(&P_[c.a]);  // (for moves_well, after the walk)
+      __builtin_prefetch(&P_[c.b]);
+      n += !on_edge;
       opp[std::min<Index>(n_opp, 2)] = c.a ^ c.b ^ gone;
       n_opp += on_edge;
     }
@@ -1035,14 +1036,14 @@ class Decimator {
     // Link condition: the vertices next to both ends are exactly the opposite ones. With the
     // vertices it asks the same of edges: a face (gone, o₁, o₂) and a face (keep, o₁, o₂)
     // would become one face twice (a tetrahedron collapsing).
-    auto spans = [&](const Corner& c) { return ((c.a == opp[0]) & (c.b == opp[1])) | ((c.a == opp[1]) & (c.b == opp[0])); };
-    auto shared = [&](Index w) { return (mark_[w] == stamp) & (w != opp[0]) & (w != opp[1]); };
+    auto spans = [&](const Corner& c) { return (c.a == opp[0] && c.b == opp[1]) || (c.a == opp[1] && c.b == opp[0]); };
+    auto shared = [&](Index w) { return mark_[w] == stamp && w != opp[0] && w != opp[1]; };
     bool spans_gone = false;
-    bool linked = false;
-    for (const Corner& c : fg) {  // (the faces on the edge pass both tests)
-      linked |= shared(c.a) | shared(c.b);
-      spans_gone |= (n_opp == 2) & spans(c);
-      list(c, (c.a != keep) & (c.b != keep));
+    for (const Corner& c : fg) {
+      if (c.a == keep || c.b == keep) continue;  // on the edge
+      if (shared(c.a) || shared(c.b)) return false;
+      spans_gone = spans_gone || (n_opp == 2 && spans(c));
+      moves(c);
       if (beyond_cache_) {  // (the collapse edits their lists)
         __builtin_prefetch(vface_.data() + vf_[c.a].start);
         __builtin_prefetch(vface_.data() + vf_[c.b].start);
@@ -1051,7 +1052,6 @@ class Decimator {
         __builtin_prefetch(&vf_[c.b]);
       }
     }
-    if (linked) return false;
     if (spans_gone)
       for (const Corner& c : faces(keep))
         if (spans(c)) return false;
