@@ -841,7 +841,7 @@ class Decimator {
       constexpr std::size_t kBlock = 512;
       costs_.resize(kBlock);
       for (std::size_t done; i + 4 <= n; i += done) {
-        done = detail::edge_costs_avx2(Q_.data()->q, P_.data()->data(), e + i, std::min(kBlock, n - i), costs_.data(), ahead, !beyond_cache_);
+        done = detail::edge_costs_avx2(Q_.data()->q, P_.data()->data(), e + i, std::min(kBlock, n - i), costs_.data(), ahead);
         for (std::size_t k = 0; k < done; ++k) add_plan(e[i + k], costs_[k], out);
       }
     }

@@ -59,8 +59,7 @@ namespace detail {
 
 bool has_avx2_edge_costs() { return __builtin_cpu_supports("avx2"); }
 
-std::size_t edge_costs_avx2(const double* q, const double* p, const std::array<std::uint32_t, 2>* e, std::size_t n, double* cost, std::size_t ahead,
-                            bool always_along) {
+std::size_t edge_costs_avx2(const double* q, const double* p, const std::array<std::uint32_t, 2>* e, std::size_t n, double* cost, std::size_t ahead) {
   std::size_t i = 0;
   for (; i + 4 <= n; i += 4) {
     if (ahead && i + ahead + 4 <= n)
@@ -95,7 +94,7 @@ std::size_t edge_costs_avx2(const double* q, const double* p, const std::array<s
     const AtMinimiser<Lanes4> m = at_minimiser(Q, pu, pv);
     const Lanes4::Mask ok = usable(m);
     Lanes4 c = m.cost;
-    if (always_along || ok.bits() != 0xF) {  // costed along the edge, as for one double
+    if (ok.bits() != 0xF) {  // costed along the edge, as for one double
       Lanes4 pos[3];
       c = lane_select(ok, c, cheapest_along(Q, pu, pv, kAlongEdge, pos));
     }
@@ -111,7 +110,7 @@ std::size_t edge_costs_avx2(const double* q, const double* p, const std::array<s
 
 namespace facet::detail {
 bool has_avx2_edge_costs() { return false; }
-std::size_t edge_costs_avx2(const double*, const double*, const std::array<std::uint32_t, 2>*, std::size_t, double*, std::size_t, bool) { return 0; }
+std::size_t edge_costs_avx2(const double*, const double*, const std::array<std::uint32_t, 2>*, std::size_t, double*, std::size_t) { return 0; }
 }  // namespace facet::detail
 
 #endif

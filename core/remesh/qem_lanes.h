@@ -137,13 +137,8 @@ bool has_avx2_edge_costs();
 // the minimiser is not usable(), as at_minimiser and cheapest_along give it for one double, four
 // edges at a time: cost[i] for i below the returned count (n rounded down to a multiple of 4).
 // e: the ends' vertex indices; q: ten coefficients per vertex; p: three coordinates per vertex.
-// The quadrics and positions of the edges `ahead` places on are asked for (0: none). With
-// always_along, every four edges are costed along themselves too, and the cost taken where the
-// minimiser is not usable, without a branch on whether one lane needs it: on a mesh with flat
-// regions, where that goes either way at random, faster (fandisk 2.5%); on a smooth one, slower
-// (the bench's million-triangle mesh 2-3%).
-std::size_t edge_costs_avx2(const double* q, const double* p, const std::array<std::uint32_t, 2>* e, std::size_t n, double* cost, std::size_t ahead,
-                            bool always_along);
+// The quadrics and positions of the edges `ahead` places on are asked for (0: none).
+std::size_t edge_costs_avx2(const double* q, const double* p, const std::array<std::uint32_t, 2>* e, std::size_t n, double* cost, std::size_t ahead);
 
 }  // namespace detail
 }  // namespace facet

@@ -494,12 +494,9 @@ TEST(Decimate, FourLanePlanningCostsAreTheOneDoubleCosts) {
     const Index a = Index(rng() % V), b = Index(rng() % V);
     if (a != b) edges.push_back({std::min(a, b), std::max(a, b)});
   }
-  std::vector<double> four(edges.size()), always(edges.size());
-  const std::size_t done = detail::edge_costs_avx2(q.data(), p.data(), edges.data(), edges.size(), four.data(), 8, false);
+  std::vector<double> four(edges.size());
+  const std::size_t done = detail::edge_costs_avx2(q.data(), p.data(), edges.data(), edges.size(), four.data(), 8);
   ASSERT_EQ(done, edges.size() / 4 * 4);
-  // Costed along the edges for every four, or only where a lane needs it: the same bits.
-  ASSERT_EQ(detail::edge_costs_avx2(q.data(), p.data(), edges.data(), edges.size(), always.data(), 0, true), done);
-  EXPECT_EQ(std::memcmp(four.data(), always.data(), done * sizeof(double)), 0);
   int singular = 0, far = 0;
   for (std::size_t i = 0; i < done; ++i) {
     const auto [u, v] = edges[i];
