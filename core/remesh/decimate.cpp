@@ -999,7 +999,6 @@ class Decimator {
     __builtin_prefetch(q.q + 9);
   }
 
-  static bool has(const std::array<Index, 3>& t, Index v) { return t[0] == v || t[1] == v || t[2] == v; }
 
   bool valid(Index gone, Index keep, const Vec3d& pos) {
     // The faces that move are listed as the lists are walked for the link condition, and then
