@@ -999,7 +999,6 @@ class Decimator {
     __builtin_prefetch(q.q + 9);
   }
 
-
   bool valid(Index gone, Index keep, const Vec3d& pos) {
     // The faces that move are listed as the lists are walked for the link condition, and then
     // tested: none may flip or degenerate (every test must pass, so their order does not matter).
