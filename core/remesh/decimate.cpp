@@ -726,14 +726,7 @@ class Decimator {
     // The new plans no dearer than the threshold join the newer run; the others wait in the
     // pool, unsorted, until a pass comes to them (most go stale before: they are sorted and
     // merged no more; on the scans 2-5% faster than joining the runs all).
-    std::size_t low = 0;
-    for (const Candidate& x : fresh_)
-      if (x.key <= threshold_) fresh_[low++] = x;
-      else {
-        pool_[x.key >> kPoolShift].push_back(x);
-        ++pooled_;
-      }
-    fresh_.resize(low);
+    pool_above_threshold(fresh_);
     if (pooled_ > 2 * pool_floor_) {  // (most of the pool has gone stale: it goes)
       pooled_ = 0;
       for (std::vector<Candidate>& p : pool_) {
@@ -753,6 +746,18 @@ class Decimator {
       B.c.clear();
       B.head = B.stop = 0;
     }
+  }
+
+  // The plans dearer than the threshold out of `plans` (the others keep their order), into the pool.
+  void pool_above_threshold(BigVector<Candidate>& plans) {
+    std::size_t low = 0;
+    for (const Candidate& x : plans)
+      if (x.key <= threshold_) plans[low++] = x;
+      else {
+        pool_[x.key >> kPoolShift].push_back(x);
+        ++pooled_;
+      }
+    plans.resize(low);
   }
 
   // The pool's cheapest bucket that still holds current candidates, those sorted, after the newer
@@ -814,14 +819,7 @@ class Decimator {
       while (rank >= finer[sub]) rank -= finer[sub++];
       threshold_ = std::uint32_t((top << kPoolShift) | (sub << (kPoolShift - 9)) | ((std::size_t(1) << (kPoolShift - 9)) - 1));
       for (std::size_t b = (threshold_ >> kPoolShift) + 1; b < kPoolBuckets; ++b) pool_[b].reserve(count[b]);
-      std::size_t low = 0;
-      for (const Candidate& x : order)
-        if (x.key <= threshold_) order[low++] = x;
-        else {
-          pool_[x.key >> kPoolShift].push_back(x);
-          ++pooled_;
-        }
-      order.resize(low);
+      pool_above_threshold(order);
       pool_floor_ = std::max<std::size_t>(pooled_, 4096);
     }
     sort_by_key(order, spare_);
