@@ -227,9 +227,6 @@ TEST(Decimate, MessyInputsReachTheTarget) {
   }
 }
 
-// Clean manifold input is taken as it is; anything else goes through the half-edge mesh's
-// repair first. Each defect here must be seen, or the collapses around it would make the
-// output non-manifold.
 TEST(Decimate, MeshesBeyondTheCachesKeepTheirPromises) {
   // 164 k vertices: their positions and quadrics are over 16 MiB, so the collapses take the
   // path for meshes beyond the caches (plans made right away, deeper prefetches, no pool, the
@@ -265,6 +262,9 @@ TEST(Decimate, FewFacesLeftRelaxTheTurnBound) {
   EXPECT_NO_THROW(r.mesh.validate());
 }
 
+// Clean manifold input is taken as it is; anything else goes through the half-edge mesh's
+// repair first. Each defect here must be seen, or the collapses around it would make the
+// output non-manifold.
 TEST(Decimate, EveryDefectGoesThroughTheRepair) {
   const Mesh sphere = testing::icosphere(3);
   const Index n = static_cast<Index>(sphere.num_vertices());
