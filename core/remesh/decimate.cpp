@@ -450,6 +450,7 @@ class Decimator {
     // each once, from its lower end, in the order they are first met.
     constexpr std::size_t kMost = 64;  // faces around a vertex (more: the repair path)
     Index next[kMost], prev[kMost];
+    std::array<Index, 2> listed[2 * kMost + 1];  // a vertex's new edges (two per face, and one written past them)
     // Per neighbour w of the vertex v at hand: the face around v whose edge runs v → w, and
     // the one whose edge runs w → v (valid where `of` is v).
     struct Link {
@@ -466,7 +467,7 @@ class Decimator {
         const Corner& c = fl[i];
         const Index n = next[i] = c.a, p = prev[i] = c.b;
         for (Index w : in_order(c)) {  // (written without a branch, which went either way at random)
-          found_[found] = {v, w};
+          listed[found] = {v, w};
           found += (w > v) & (link[w].out_of != v) & (link[w].in_of != v);
         }
         if (link[n].out_of == v || link[p].in_of == v) return false;  // an edge in two faces the same way
@@ -487,11 +488,10 @@ class Decimator {
         ++seen;
       }
       if (seen != d) return false;
-      edges.insert(edges.end(), found_, found_ + found);
+      edges.insert(edges.end(), listed, listed + found);
     }
     return true;
   }
-  std::array<Index, 2> found_[130];  // load_manifold's edges of a vertex (two per face, and one more)
 
   // Any other input: through the half-edge mesh, which cuts non-manifold edges and vertices,
   // and drops degenerate faces.
@@ -1004,10 +1004,11 @@ class Decimator {
     if (moved_.size() < std::size_t(vf_[keep].count) + vf_[gone].count) moved_.resize(2 * (std::size_t(vf_[keep].count) + vf_[gone].count));
     Moved* const moved = moved_.data();
     std::size_t n = 0;
-    auto moves = [&](const Corner& c) {
-      moved[n++] = Moved(c.a, c.b);
+    auto list = [&](const Corner& c, bool moves) {  // (written in any case, counted where it moves)
+      moved[n] = Moved(c.a, c.b);
       __builtin_prefetch(&P_[c.a]);  // (for moves_well, after the walk)
       __builtin_prefetch(&P_[c.b]);
+      n += moves;
     };
     const auto fg = faces(gone);
     for (const Corner& c : fg) __builtin_prefetch(&c);  // (keep's branches would hold these loads back)
@@ -1017,10 +1018,7 @@ class Decimator {
     for (const Corner& c : faces(keep)) {  // (without a branch on whether the face is on the edge, which went at random)
       mark_[c.a] = mark_[c.b] = stamp;
       const bool on_edge = (c.a == gone) | (c.b == gone);
-      moved[n] = Moved(c.a, c.b);
-      __builtin_prefetch(&P_[c.a]);  // (for moves_well, after the walk)
-      __builtin_prefetch(&P_[c.b]);
-      n += !on_edge;
+      list(c, !on_edge);
       opp[std::min<Index>(n_opp, 2)] = c.a ^ c.b ^ gone;
       n_opp += on_edge;
     }
@@ -1039,7 +1037,7 @@ class Decimator {
       if (c.a == keep || c.b == keep) continue;  // on the edge
       if (shared(c.a) || shared(c.b)) return false;
       spans_gone = spans_gone || (n_opp == 2 && spans(c));
-      moves(c);
+      list(c, true);
       if (beyond_cache_) {  // (the collapse edits their lists)
         __builtin_prefetch(vface_.data() + vf_[c.a].start);
         __builtin_prefetch(vface_.data() + vf_[c.b].start);
