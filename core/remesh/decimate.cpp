@@ -336,16 +336,18 @@ class Decimator {
         if (c.key > cost_stop) break;  // the rest cost more
         ++at;
         // Dropped or stale: passed over; next to a collapse of this pass: held back for the
-        // next. Without a branch but the one to the collapse (each way went at random: 1-2.5%).
+        // next, where neither end is one of its collapses' (those are stale once it ends, and
+        // go now). Without a branch but the one to the collapse (each way went at random: 1-2.5%).
         const bool now = is_current(c);
         const Index u = now ? c.u : 0, v = now ? c.v : 0;
-        const bool held = now & (busy_[u] | busy_[v]);
+        const std::uint8_t near = busy_[u] | busy_[v];
+        const bool held = now & (near != 0);
         limit = limited & now & (current == rank) ? c.key : limit;
         current += now;
         const int k = from_a ? 0 : 1;
         if (held_n_[k] == held_[k].size()) held_[k].resize(2 * held_[k].size() + 256);
         held_[k][held_n_[k]] = at - 1;
-        held_n_[k] += held;
+        held_n_[k] += now & (near == kNext);
         if (!now || held) continue;
         Index keep, gone;
         Vec3d pos;
@@ -715,8 +717,9 @@ class Decimator {
       std::size_t w = r.stop;
       for (std::size_t i = r.stop; i-- > r.reached;)  // (an earlier pass's, which this one did not reach)
         if (r.c[i].u != kInvalidIndex && !stale(r.c[i])) r.c[--w] = r.c[i];
-      // This pass's: the held back alone, as they are (those gone stale are dropped where the
-      // next pass comes to them: 1-2% faster than asking here).
+      // This pass's: the held back alone, as they are. (All current: their ends were busy, so
+      // no collapse moved them. Those at one of the pass's collapses, which went stale, were
+      // not held: 2-3.5% faster than dropping them where the next pass came to them.)
       for (std::size_t i = held_n_[k]; i-- > 0;)
         r.c[--w] = r.c[held_[k][i]];
       held_n_[k] = 0;
@@ -1240,14 +1243,14 @@ class Decimator {
       for (Index w : in_order(c))
         if (mark_[w] != met) {
           mark_[w] = met;
-          busy_[w] = 1;
+          busy_[w] |= kNext;
           if (beyond_cache_) prefetch(Q_[w]);  // (planned right away, below)
           pending_.push_back({std::min(keep, w), std::max(keep, w)});
         }
     }
     // Busy: every vertex of these faces. (An opposite vertex is in another of them, or, once
     // the edge's faces go, in no face at all: nothing can collapse into it.)
-    busy_[gone] = busy_[keep] = 1;
+    busy_[gone] = busy_[keep] = kMoved;
     vf_[gone].count = 0;
     vf_[keep] = {static_cast<Index>(start), static_cast<Index>(merged - (vface_.data() + start))};
     vface_.resize(start + vf_[keep].count);
@@ -1402,10 +1405,11 @@ class Decimator {
   static constexpr double kLooseFlipCos = 0.2;  // cos of about 80°
   double flip_cos_ = 0.5;                    // a moved face turns by less than this angle's cosine
   bool beyond_cache_ = false;                // positions and quadrics over 16 MiB: prefetch deeper
-  std::vector<std::uint8_t> busy_;           // vertices next to a collapse of this pass (small: in cache)
+  std::vector<std::uint8_t> busy_;           // vertices of this pass's collapses: kMoved, and/or kNext (in their faces)
+  static constexpr std::uint8_t kNext = 1, kMoved = 2;
   BigVector<std::uint32_t> changed_;         // per vertex: the last pass that moved or removed it
   std::vector<Index> kept_, gone_;           // this pass's kept and removed vertices
-  std::vector<std::size_t> held_[2];         // where this pass's candidates next to its collapses are, by run: the first held_n_
+  std::vector<std::size_t> held_[2];         // where this pass's held-back candidates are, by run: the first held_n_
   std::size_t held_n_[2] = {0, 0};
   struct Neighbour {
     Index v;
