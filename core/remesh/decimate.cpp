@@ -114,9 +114,33 @@ struct Run {
   std::size_t reached = 0; // how far the last pass went
 };
 
-// Sorts by key(x), a 32-bit unsigned, stably: a radix sort, three digits of 11 bits, all counted
-// in one read; up to 128 by insertion, where clearing and adding up the counts would take longer
-// (the new plans of a pass below the pool's threshold are mostly this few: spot 4-5% faster).
+// Sorts by key(x), a 32-bit unsigned, stably: a radix sort, all digits counted in one read, and
+// a digit that every key shares passed over (a pool bucket's keys share their top bits). Digits
+// of 11 bits, or of 8 up to 4096 (clearing and adding up the counts of three 11-bit digits took
+// longer than a fourth pass over so few); up to 128 by insertion (the new plans of a pass below
+// the pool's threshold are mostly this few: spot 4-5% faster).
+template <int kBits, class Vector, class Key>
+void radix_sort_by(Vector& c, Vector& scratch, Key key) {
+  using T = typename Vector::value_type;
+  constexpr int kDigits = (32 + kBits - 1) / kBits;
+  constexpr std::uint32_t kMask = (1u << kBits) - 1;
+  std::array<std::array<std::size_t, kMask + 1>, kDigits> count{};
+  for (const T& x : c) {
+    const std::uint32_t k = key(x);
+    for (int d = 0; d < kDigits; ++d) ++count[d][(k >> (kBits * d)) & kMask];
+  }
+  scratch.resize(c.size());
+  const std::uint32_t first = key(c[0]);
+  for (int d = 0; d < kDigits; ++d) {
+    const int shift = kBits * d;
+    auto& n = count[d];
+    if (n[(first >> shift) & kMask] == c.size()) continue;  // (one digit for all)
+    std::size_t sum = 0;
+    for (std::size_t& k : n) sum += std::exchange(k, sum);
+    for (const T& x : c) scratch[n[(key(x) >> shift) & kMask]++] = x;
+    c.swap(scratch);
+  }
+}
 template <class Vector, class Key>
 void radix_sort(Vector& c, Vector& scratch, Key key) {
   using T = typename Vector::value_type;
@@ -127,23 +151,10 @@ void radix_sort(Vector& c, Vector& scratch, Key key) {
       for (; j > 0 && key(c[j - 1]) > key(x); --j) c[j] = c[j - 1];
       c[j] = x;
     }
-    return;
-  }
-  constexpr int kDigits = 3, kBits = 11;
-  constexpr std::uint32_t kMask = (1u << kBits) - 1;
-  std::array<std::array<std::size_t, kMask + 1>, kDigits> count{};
-  for (const T& x : c) {
-    const std::uint32_t k = key(x);
-    for (int d = 0; d < kDigits; ++d) ++count[d][(k >> (kBits * d)) & kMask];
-  }
-  scratch.resize(c.size());
-  for (int d = 0; d < kDigits; ++d) {
-    const int shift = kBits * d;
-    auto& n = count[d];
-    std::size_t sum = 0;
-    for (std::size_t& k : n) sum += std::exchange(k, sum);
-    for (const T& x : c) scratch[n[(key(x) >> shift) & kMask]++] = x;
-    c.swap(scratch);
+  } else if (c.size() <= 4096) {
+    radix_sort_by<8>(c, scratch, key);
+  } else {
+    radix_sort_by<11>(c, scratch, key);
   }
 }
 
