@@ -171,9 +171,9 @@ void sort_by_key(BigVector<Candidate>& c, BigVector<Candidate>& scratch) {
 
 // Collapses are made in passes over the candidates in cost order. A collapse locks the
 // vertices around it for the rest of its pass, so every collapse of a pass sees its
-// neighbourhood as it was planned (the costs of its candidates are exact). The kept
-// vertices' edges are planned again (nothing around them changes again in the pass: on
-// meshes within the caches when the pass ends, 2-3% faster than right after each collapse,
+// neighbourhood as it was planned (the costs of its candidates are exact), but for those that
+// cost nothing, which no new plan could undercut. The kept vertices' edges are planned again
+// (on meshes within the caches when the pass ends, 2-3% faster than right after each collapse,
 // with the same keys) and join the order when the pass ends. A pass goes no further in the
 // order than a quarter of the collapses still needed, so it stays close to the
 // cheapest-first order of one collapse at a time.
@@ -246,6 +246,10 @@ class Decimator {
     for (Index v = 0; v < V; ++v) locked_[v] = seam_[v] || (opt_.preserve_boundary && boundary_[v]);
     beyond_cache_ = V * (sizeof(Vec3d) + sizeof(Quadric)) > (std::size_t(16) << 20);
     busy_.assign(V, 0);
+    // Quadric costs up to this are nothing: a 10^10th of the box's diagonal, squared (rounding, in
+    // the flat parts of a mesh). Of the bench's scans only fandisk has them: the cheapest eighth
+    // of its first plans all cost less than 10^-26 of it.
+    if (opt_.cost == CollapseCost::Quadric) zero_key_ = order_bits(float(1e-20 * diagonal_ * diagonal_));
     changed_.assign(V, 0);
     slot_.resize(V);
     mark_.assign(V, 0);
@@ -348,17 +352,18 @@ class Decimator {
         ++at;
         // Dropped or stale: passed over; next to a collapse of this pass: held back for the
         // next, where neither end is one of its collapses' (those are stale once it ends, and
-        // go now). Without a branch but the one to the collapse (each way went at random: 1-2.5%).
+        // go now). One that costs nothing is tried now unless an end moved: no plan can be
+        // cheaper. Without a branch but the one to the collapse (each way went at random: 1-2.5%).
         const bool now = is_current(c);
         const Index u = now ? c.u : 0, v = now ? c.v : 0;
         const std::uint8_t near = busy_[u] | busy_[v];
-        const bool held = now & (near != 0);
+        const bool held = now & (near > (c.key <= zero_key_ ? kNext : 0));
         limit = limited & now & (current == rank) ? c.key : limit;
         current += now;
         const int k = from_a ? 0 : 1;
         if (held_n_[k] == held_[k].size()) held_[k].resize(2 * held_[k].size() + 256);
         held_[k][held_n_[k]] = at - 1;
-        held_n_[k] += now & (near == kNext);
+        held_n_[k] += held & (near == kNext);
         if (!now || held) continue;
         Index keep, gone;
         Vec3d pos;
@@ -643,6 +648,7 @@ class Decimator {
     BoundingBox box;
     for (Index v = 0; v < V; ++v) box.add(pos(v));
     const Vec3d lo = box.min, size = box.max - box.min;
+    diagonal_ = size.norm();
     const double scale = 1023.0 / std::max({size.x(), size.y(), size.z(), 1e-300});
     auto spread = [](std::uint32_t x) {  // 10 bits to every third of 30
       x = (x | (x << 16)) & 0x030000FFu;
@@ -716,9 +722,11 @@ class Decimator {
     else if (!beyond_cache_ && vface_.size() > 30 * alive_faces_ + 1024) compact_lists();
     if (!replan) {
       pending_.clear();
+      any_late_ = false;
       held_n_[0] = held_n_[1] = 0;
       return;
     }
+    if (any_late_) drop_late();
     plan_pending();
     for (Index v : kept_) changed_[v] = pass_;
     for (Index v : gone_) changed_[v] = pass_;
@@ -728,8 +736,9 @@ class Decimator {
       std::size_t w = r.stop;
       for (std::size_t i = r.stop; i-- > r.reached;)  // (an earlier pass's, which this one did not reach)
         if (r.c[i].u != kInvalidIndex && !stale(r.c[i])) r.c[--w] = r.c[i];
-      // This pass's: the held back alone, as they are. (All current: their ends were busy, so
-      // no collapse moved them. Those at one of the pass's collapses, which went stale, were
+      // This pass's: the held back alone, as they are. (Current, their ends having been busy,
+      // but where a collapse that cost nothing moved one later: those are dropped where the
+      // next pass comes to them. Those at one of the pass's collapses, which went stale, were
       // not held: 2-3.5% faster than dropping them where the next pass came to them.)
       for (std::size_t i = held_n_[k]; i-- > 0;)
         r.c[--w] = r.c[held_[k][i]];
@@ -887,7 +896,10 @@ class Decimator {
     Lanes cost = m.cost;
     if (!ok[0] || !ok[1]) {  // costed along the edge, as target_of() does
       Lanes pos[3];
-      cost = lane_select(ok, cost, cheapest_along(q, pu, pv, kAlongEdge, pos));
+      const Lanes::Mask flat = flat_along(q, pu, pv);
+      Lanes along = at_midpoint(q, pu, pv, pos);
+      if (!(ok[0] || flat[0]) || !(ok[1] || flat[1])) along = lane_select(flat, along, cheapest_along(q, pu, pv, kAlongEdge, pos));
+      cost = lane_select(ok, cost, along);
     }
     for (int k = 0; k < 2; ++k) add_plan(k ? e1 : e0, cost.lane(k), out);
   }
@@ -911,8 +923,9 @@ class Decimator {
   }
 
   // r ← r's current candidates merged with the sorted [first, last), all current (after them
-  // on ties). (The new plans are current when the pass ends, since every vertex next to a
-  // collapse is busy for the rest of its pass, and so is the newer run just after they join it.)
+  // on ties). (The new plans are current when the pass ends: every vertex next to a collapse is
+  // busy for the rest of its pass, and those that a collapse costing nothing moved after all
+  // were dropped by drop_late(); and so is the newer run just after they join it.)
   // In place where r's storage holds both: r's candidates move up to just after room for the
   // new ones, and the merge writes from the front, always behind what it reads (it has read
   // at least as many as it has written, less the room). Otherwise through spare_. In place, the
@@ -991,6 +1004,8 @@ class Decimator {
         if (usable(m)) {
           pos = {m.x, m.y, m.z};
           cost = m.cost;
+        } else if (flat_along(q.q, P_[u].data(), P_[v].data())) {  // flat along the edge: its midpoint
+          cost = at_midpoint(q.q, P_[u].data(), P_[v].data(), pos.data());
         } else {  // singular or far away: the cheapest of points along the edge
           along(q, u, v, kAlongEdge, pos, cost);
         }
@@ -1209,6 +1224,15 @@ class Decimator {
     // manifold, so each is in at most two faces), in the order neighbours() would meet them.
     const std::uint32_t met = next_stamp();
     mark_[keep] = met;
+    if (busy_[gone] | busy_[keep]) {
+      // Next to an earlier collapse of this pass (it costs nothing): that one's new edges (to
+      // plan, or planned) with these ends are out of date. The entries before these go when the
+      // pass ends; this collapse lists its own.
+      const std::size_t listed = plans_at_once() ? fresh_.size() : pending_.size();
+      if (late_.empty()) late_.assign(P_.size(), {0, 0});  // (only where a mesh has such collapses)
+      late_[gone] = late_[keep] = {pass_, Index(listed)};
+      any_late_ = true;
+    }
     std::size_t start = vface_.size();
     const std::size_t most = vf_[gone].count + vf_[keep].count;
     if (vface_.capacity() < start + most) {
@@ -1272,11 +1296,31 @@ class Decimator {
     gone_.push_back(gone);
     // Keep's edges are planned again when the pass ends. Their quadric costs cannot change
     // before: every vertex next to keep is busy, so neither their quadrics and positions nor
-    // keep's faces change again in this pass. Where the mesh is beyond the caches they are
-    // planned right away, while the neighbourhood is still in cache (at the pass's end, the
-    // million-triangle mesh took 1-2.5% longer). So is the view cost, whose mean edge length
-    // may see a later collapse two rings out.
-    if (beyond_cache_ || opt_.cost == CollapseCost::View) plan_pending();
+    // keep's faces change again in this pass (but by a collapse that costs nothing, after which
+    // drop_late() drops the edges listed here with its ends: it lists its own). Where the mesh
+    // is beyond the caches they are planned right away, while the neighbourhood is still in
+    // cache (at the pass's end, the million-triangle mesh took 1-2.5% longer). So is the view
+    // cost, whose mean edge length may see a later collapse two rings out.
+    if (plans_at_once()) plan_pending();
+  }
+  bool plans_at_once() const { return beyond_cache_ || opt_.cost == CollapseCost::View; }
+
+  // The new edges of this pass's collapses, to plan (pending_) or planned (fresh_), less those
+  // listed before a later collapse of the pass moved or removed one of their ends.
+  void drop_late() {
+    auto late = [&](Index w, std::size_t i) { return late_[w].pass == pass_ && i < late_[w].listed; };
+    if (plans_at_once()) {
+      std::size_t n = 0;
+      for (std::size_t i = 0; i < fresh_.size(); ++i)
+        if (!late(fresh_[i].u, i) && !late(fresh_[i].v, i)) fresh_[n++] = fresh_[i];
+      fresh_.resize(n);
+    } else {
+      std::size_t n = 0;
+      for (std::size_t i = 0; i < pending_.size(); ++i)
+        if (!late(pending_[i][0], i) && !late(pending_[i][1], i)) pending_[n++] = pending_[i];
+      pending_.resize(n);
+    }
+    any_late_ = false;
   }
 
   // This pass's kept vertices' edges, planned into fresh_ in the order they were met, with the
@@ -1413,6 +1457,14 @@ class Decimator {
   BigVector<Candidate> batch_;
   BigVector<Candidate> spare_, fresh_;       // scratch; this pass's new plans
   std::uint32_t pass_ = 0;
+  std::uint32_t zero_key_ = 0;               // keys up to it cost nothing (0: none do)
+  double diagonal_ = 0;                      // of the positions' box
+  struct Late {
+    std::uint32_t pass;  // the pass of the collapse that moved or removed the vertex
+    Index listed;        // how many new edges that pass had listed before it
+  };
+  std::vector<Late> late_;                   // per vertex, once a collapse next to another has been made
+  bool any_late_ = false;                    // in this pass
   static constexpr double kLooseFlipCos = 0.2;  // cos of about 80°
   double flip_cos_ = 0.5;                    // a moved face turns by less than this angle's cosine
   bool beyond_cache_ = false;                // positions and quadrics over 16 MiB: prefetch deeper

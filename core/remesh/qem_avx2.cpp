@@ -96,7 +96,10 @@ std::size_t edge_costs_avx2(const double* q, const double* p, const std::array<s
     Lanes4 c = m.cost;
     if (ok.bits() != 0xF) {  // costed along the edge, as for one double
       Lanes4 pos[3];
-      c = lane_select(ok, c, cheapest_along(Q, pu, pv, kAlongEdge, pos));
+      const Lanes4::Mask flat = flat_along(Q, pu, pv);
+      Lanes4 along = at_midpoint(Q, pu, pv, pos);
+      if ((ok.bits() | flat.bits()) != 0xF) along = lane_select(flat, along, cheapest_along(Q, pu, pv, kAlongEdge, pos));
+      c = lane_select(ok, c, along);
     }
     _mm256_storeu_pd(cost + i, c.v);
   }

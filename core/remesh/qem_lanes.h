@@ -91,6 +91,26 @@ T cheapest_along(const T* q, const T* pu, const T* pv, std::span<const double> t
   return best;
 }
 
+// Whether the quadric q does not change along the edge from pu to pv, up to rounding (for Lanes,
+// a mask): along the edge q is q(pu) + 2bt + at² (t from 0 at pu to 1 at pv), and a quadric of
+// squared distances, bounded below, is flat along any direction where it does not curve (a = 0).
+// Such an edge (in the flat parts of a mesh) goes to its midpoint: along it every point costs the
+// same but for rounding, which chose among the points of cheapest_along().
+template <class T>
+auto flat_along(const T* q, const T* pu, const T* pv) {
+  const T d[3] = {pv[0] - pu[0], pv[1] - pu[1], pv[2] - pu[2]};
+  const T ad[3] = {q[0] * d[0] + q[1] * d[1] + q[2] * d[2], q[1] * d[0] + q[4] * d[1] + q[5] * d[2], q[2] * d[0] + q[5] * d[1] + q[7] * d[2]};
+  const T a = d[0] * ad[0] + d[1] * ad[1] + d[2] * ad[2];
+  const T scale = lane_max(lane_max(lane_abs(q[0]), lane_abs(q[4])), lane_abs(q[7]));
+  return a <= T(1e-12) * scale * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+}
+// The edge's midpoint in pos, and its cost.
+template <class T>
+T at_midpoint(const T* q, const T* pu, const T* pv, T* pos) {
+  for (int k = 0; k < 3; ++k) pos[k] = T(0.5) * (pu[k] + pv[k]);
+  return quadric_at(q, pos[0], pos[1], pos[2]);
+}
+
 // A face (from, a, b) whose corner `from` moves to `to`: whether it neither degenerates nor (with
 // prevent_flips) turns by more than the angle whose cosine is flip_cos; its unit normals after and
 // before in after[3] and before[3] (before: 0 where it was degenerate). Eigen's cross, norm and

@@ -250,6 +250,54 @@ TEST(Decimate, MeshesBeyondTheCachesKeepTheirPromises) {
   }
 }
 
+// A grid whose left half is flat and right half a bump, large enough for the path beyond the
+// caches (plans made right after each collapse). Plans that cost nothing are tried in the pass
+// that planned them even next to its collapses, and those collapses' earlier plans are dropped:
+// the mesh stays a manifold disc, the target is reached, the flat half stays in its plane and
+// no face folds.
+TEST(Decimate, FlatPartsBeyondTheCachesKeepTheirPromises) {
+  Mesh grid;
+  const int n = 402;  // (just beyond: 163 k vertices)
+  for (int i = 0; i <= n; ++i)
+    for (int j = 0; j <= n; ++j) {
+      const float x = float(i) / n, y = float(j) / n;
+      const float z = x < 0.5f ? 0.0f : 0.1f * std::sin(6.0f * (x - 0.5f)) * std::sin(3.0f * y);
+      grid.positions.emplace_back(x, y, z);
+    }
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const Index a = i * (n + 1) + j, b = a + 1, c = a + n + 1, d = c + 1;
+      grid.add_face({a, c, b});
+      grid.add_face({b, c, d});
+    }
+  ASSERT_GT(grid.num_vertices() * (3 + 10) * sizeof(double), std::size_t(16) << 20);
+  DecimateOptions o;
+  o.target_ratio = 0.01;
+  const auto r = run(grid, o);
+  const auto after = report_of(r.mesh);
+  const double target = 0.01 * double(grid.num_faces());
+  EXPECT_LE(std::abs(double(r.mesh.num_faces()) - target), 0.01 * target + 2);
+  EXPECT_TRUE(after.manifold);
+  EXPECT_EQ(after.boundary_loops, 1u);
+  EXPECT_EQ(after.euler, 1);  // (a disc)
+  EXPECT_EQ(after.degenerate_faces, 0u);
+  double area = 0;  // (the input's, summed here: analysing 320 k faces takes long under the sanitizers)
+  for (std::size_t f = 0; f < grid.num_faces(); ++f) {
+    const auto c = grid.face(f);
+    const Vec3d p = grid.positions[c[0]].cast<double>(), q = grid.positions[c[1]].cast<double>(), w = grid.positions[c[2]].cast<double>();
+    area += 0.5 * (q - p).cross(w - p).norm();
+  }
+  EXPECT_NEAR(after.area, area, 1e-3);
+  std::size_t flat = 0;
+  for (const Vec3f& p : r.mesh.positions)
+    if (p.x() < 0.45f) {
+      EXPECT_NEAR(p.z(), 0.0f, 1e-6f) << p.transpose();
+      ++flat;
+    }
+  EXPECT_GE(flat, 2u);  // (the flat half goes down to little more than its corners)
+  EXPECT_GT(min_dihedral_dot(r.mesh), 0.5);
+}
+
 TEST(Decimate, FewFacesLeftRelaxTheTurnBound) {
   // Where every collapse left would turn a face by more than 60°, the bound relaxes to about
   // 80° and the decimation goes on: the bunny, with its holes, to 20 faces. (With 60°
@@ -468,8 +516,9 @@ TEST(Decimate, RandomInputsKeepTheirPromises) {
 
 // Planning four edges at a time (AVX2) gives each edge the cost that the one-double code gives
 // it, to the bit: at well-conditioned minimisers, where the quadric is singular (one or two
-// planes: a flat or a creased neighbourhood), where there is no quadric, and where the minimiser
-// lies too far from the edge.
+// planes: a flat or a creased neighbourhood), where it is flat along the edge (both ends in the
+// one plane: the midpoint), where there is no quadric, and where the minimiser lies too far from
+// the edge.
 TEST(Decimate, FourLanePlanningCostsAreTheOneDoubleCosts) {
   if (!detail::has_avx2_edge_costs()) GTEST_SKIP() << "no AVX2 here";
   std::mt19937 rng(7);
@@ -478,9 +527,12 @@ TEST(Decimate, FourLanePlanningCostsAreTheOneDoubleCosts) {
   std::vector<double> q(10 * V, 0.0), p(3 * V);
   for (std::size_t v = 0; v < V; ++v) {
     for (int k = 0; k < 3; ++k) p[3 * v + k] = unit(rng);
+    const bool in_plane = v % 10 == 1;  // on z = 0.25 with its plane alone
+    if (in_plane) p[3 * v + 2] = 0.25;
     const int planes = int(v % 5);  // 0: no quadric; 1, 2: singular; 3, 4: regular
     for (int i = 0; i < planes; ++i) {
       Vec3d n(unit(rng), unit(rng), unit(rng));
+      if (in_plane) n = Vec3d(0, 0, 1);
       n.normalize();
       const double d = -n.dot(Vec3d(p[3 * v], p[3 * v + 1], p[3 * v + 2])) + (v % 7 == 0 ? 50.0 : 0.0);  // (far off)
       const double c[4] = {n.x(), n.y(), n.z(), d};
@@ -493,11 +545,12 @@ TEST(Decimate, FourLanePlanningCostsAreTheOneDoubleCosts) {
   for (int i = 0; i < 2000; ++i) {
     const Index a = Index(rng() % V), b = Index(rng() % V);
     if (a != b) edges.push_back({std::min(a, b), std::max(a, b)});
+    if (i % 20 == 0) edges.push_back({Index(10 * (i % 40) + 1), Index(10 * ((i + 20) % 40) + 1)});  // (both in the plane)
   }
   std::vector<double> four(edges.size());
   const std::size_t done = detail::edge_costs_avx2(q.data(), p.data(), edges.data(), edges.size(), four.data(), 8);
   ASSERT_EQ(done, edges.size() / 4 * 4);
-  int singular = 0, far = 0;
+  int singular = 0, far = 0, flat = 0;
   for (std::size_t i = 0; i < done; ++i) {
     const auto [u, v] = edges[i];
     double sum[10];
@@ -505,13 +558,19 @@ TEST(Decimate, FourLanePlanningCostsAreTheOneDoubleCosts) {
     const AtMinimiser<double> m = at_minimiser(sum, &p[3 * u], &p[3 * v]);
     double one = m.cost, pos[3];
     if (!usable(m)) {
-      one = cheapest_along(sum, &p[3 * u], &p[3 * v], kAlongEdge, pos);
+      if (flat_along(sum, &p[3 * u], &p[3 * v])) {
+        one = at_midpoint(sum, &p[3 * u], &p[3 * v], pos);
+        ++flat;
+      } else {
+        one = cheapest_along(sum, &p[3 * u], &p[3 * v], kAlongEdge, pos);
+      }
       ++(std::abs(m.det) > m.bound ? far : singular);
     }
     EXPECT_EQ(std::memcmp(&one, &four[i], sizeof one), 0) << "edge " << i << ": " << one << " against " << four[i];
   }
   EXPECT_GT(singular, 100);  // (the cases above all came up)
   EXPECT_GT(far, 10);
+  EXPECT_GT(flat, 10);
 }
 
 }  // namespace
