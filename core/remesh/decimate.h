@@ -5,13 +5,14 @@
 // face contributes the quadric of its plane p = [n, −n·v] to its vertices; an edge costs the
 // quadric error of the point it collapses to, which is the minimiser of the summed quadric
 // (the 3×3 system) when that is well conditioned, else the cheapest of five points sampled
-// along the edge (its midpoint where the quadric is flat along it). Boundary edges get constraint quadrics (the plane through the edge,
-// perpendicular to its face) so outlines stay in place.
+// along the edge (its midpoint where the quadric is flat along it). Boundary edges get
+// constraint quadrics (the plane through the edge, perpendicular to its face) so outlines
+// stay in place.
 //
 // The cheapest collapses go first, in passes: within a pass, in cost order and no two next
-// to each other (but those that cost nothing); the edges of each kept vertex are costed again after its collapse and join
-// the order between passes. This is the order of one collapse at a time, up to collapses
-// that a pass leaves for the next.
+// to each other (but those that cost nothing); the edges of each kept vertex are costed
+// again after its collapse and join the order between passes. This is the order of one
+// collapse at a time, up to collapses that a pass leaves for the next.
 //
 // Collapses keep the mesh manifold (the link condition), never flip a face (the new normal
 // must stay within 60° of the old one when prevent_flips, about 80° once nothing else can
