@@ -41,6 +41,7 @@ struct Lanes4 {
     return {_mm256_cmp_pd(z, z, _CMP_EQ_OQ)};
   }
   friend Lanes4 lane_select(Mask m, Lanes4 a, Lanes4 b) { return Lanes4(_mm256_blendv_pd(b.v, a.v, m.m)); }
+  friend Lanes4 lane_sqrt(Lanes4 a) { return Lanes4(_mm256_sqrt_pd(a.v)); }
 };
 
 // The rows r0..r3 (one edge each) as columns: out[k] holds element k of every row.
@@ -106,6 +107,35 @@ std::size_t edge_costs_avx2(const double* q, const double* p, const std::array<s
   return i;
 }
 
+std::size_t face_planes_avx2(const double* p, const std::array<std::uint32_t, 3>* t, std::size_t n, double* plane, unsigned char* ok) {
+  std::size_t i = 0;
+  for (; i + 4 <= n; i += 4) {
+    Lanes4 a[3], b[3], c[3];
+    for (int k = 0; k < 3; ++k) {
+      auto at = [&](int f, int corner) { return p[3 * std::size_t(t[i + f][corner]) + k]; };
+      a[k] = Lanes4(_mm256_set_pd(at(3, 0), at(2, 0), at(1, 0), at(0, 0)));
+      b[k] = Lanes4(_mm256_set_pd(at(3, 1), at(2, 1), at(1, 1), at(0, 1)));
+      c[k] = Lanes4(_mm256_set_pd(at(3, 2), at(2, 2), at(1, 2), at(0, 2)));
+    }
+    const Lanes4 u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    Lanes4 nn[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]};
+    const Lanes4 len = lane_sqrt(nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]);
+    const int has = (len > Lanes4(0.0)).bits();
+    for (int k = 0; k < 3; ++k) nn[k] = nn[k] / len;
+    const Lanes4 d(_mm256_xor_pd((nn[0] * a[0] + nn[1] * a[1] + nn[2] * a[2]).v, _mm256_set1_pd(-0.0)));  // (−x, as for a double: −0 for 0)
+    alignas(32) double x[4][4];
+    _mm256_store_pd(x[0], nn[0].v);
+    _mm256_store_pd(x[1], nn[1].v);
+    _mm256_store_pd(x[2], nn[2].v);
+    _mm256_store_pd(x[3], d.v);
+    for (int f = 0; f < 4; ++f) {
+      for (int k = 0; k < 4; ++k) plane[4 * (i + f) + k] = x[k][f];
+      ok[i + f] = (has >> f) & 1;
+    }
+  }
+  return i;
+}
+
 }  // namespace detail
 }  // namespace facet
 
@@ -114,6 +144,7 @@ std::size_t edge_costs_avx2(const double* q, const double* p, const std::array<s
 namespace facet::detail {
 bool has_avx2_edge_costs() { return false; }
 std::size_t edge_costs_avx2(const double*, const double*, const std::array<std::uint32_t, 2>*, std::size_t, double*, std::size_t) { return 0; }
+std::size_t face_planes_avx2(const double*, const std::array<std::uint32_t, 3>*, std::size_t, double*, unsigned char*) { return 0; }
 }  // namespace facet::detail
 
 #endif

@@ -160,5 +160,11 @@ bool has_avx2_edge_costs();
 // The quadrics and positions of the edges `ahead` places on are asked for (0: none).
 std::size_t edge_costs_avx2(const double* q, const double* p, const std::array<std::uint32_t, 2>* e, std::size_t n, double* cost, std::size_t ahead);
 
+// The planes of the faces t[0, n) (corners' vertices; p: three coordinates per vertex), four at a
+// time, with the bits of Eigen's cross product, norm and division for one face: the unit normal
+// (b − a) × (c − a) / |…| and the offset −n·a in plane[4f, 4f + 4), and ok[f] = 0 where the face has
+// no normal. Returns how many it did (n rounded down to a multiple of 4).
+std::size_t face_planes_avx2(const double* p, const std::array<std::uint32_t, 3>* t, std::size_t n, double* plane, unsigned char* ok);
+
 }  // namespace detail
 }  // namespace facet

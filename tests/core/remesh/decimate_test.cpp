@@ -573,5 +573,51 @@ TEST(Decimate, FourLanePlanningCostsAreTheOneDoubleCosts) {
   EXPECT_GT(flat, 10);
 }
 
+// The faces' planes four at a time (AVX2) have the bits of Eigen's cross product, norm and
+// division for one face: random faces, faces through the origin (an offset of −0), and faces
+// with no normal (two corners at one point, or three in a line).
+TEST(Decimate, FourLaneFacePlanesAreTheOneDoublePlanes) {
+  if (!detail::has_avx2_edge_costs()) GTEST_SKIP() << "no AVX2 here";
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::vector<Vec3d> p;
+  for (int i = 0; i < 300; ++i) p.emplace_back(unit(rng), unit(rng), unit(rng));
+  p.emplace_back(0, 0, 0);
+  p.emplace_back(1, 0, 0);
+  p.emplace_back(0, 1, 0);
+  p.emplace_back(2, 0, 0);  // (in a line with the two before the last)
+  const Index origin = 300;
+  std::vector<std::array<Index, 3>> t;
+  for (int i = 0; i < 997; ++i) {
+    const Index a = Index(rng() % 300), b = Index(rng() % 300), c = Index(rng() % 300);
+    t.push_back({a, b, c});
+    if (i % 50 == 0) t.push_back({a, a, c});
+    if (i % 50 == 1) t.push_back({origin, origin + 1, origin + 2});
+    if (i % 50 == 2) t.push_back({origin, origin + 1, origin + 3});
+    if (i % 50 == 3) t.push_back({origin, b, c});
+  }
+  std::vector<double> plane(4 * t.size());
+  std::vector<unsigned char> ok(t.size());
+  const std::size_t done = detail::face_planes_avx2(p.data()->data(), t.data(), t.size(), plane.data(), ok.data());
+  ASSERT_EQ(done, t.size() / 4 * 4);
+  int without = 0, zero = 0;
+  for (std::size_t f = 0; f < done; ++f) {
+    const Vec3d a = p[t[f][0]];
+    Vec3d n = (p[t[f][1]] - a).cross(p[t[f][2]] - a);
+    const double len = n.norm();
+    ASSERT_EQ(ok[f] != 0, len > 0) << "face " << f;
+    if (!(len > 0)) {
+      ++without;
+      continue;
+    }
+    n /= len;
+    const double one[4] = {n.x(), n.y(), n.z(), -n.dot(a)};
+    zero += one[3] == 0;
+    EXPECT_EQ(std::memcmp(one, &plane[4 * f], sizeof one), 0) << "face " << f;
+  }
+  EXPECT_GT(without, 20);  // (the cases above all came up)
+  EXPECT_GT(zero, 10);
+}
+
 }  // namespace
 }  // namespace facet
