@@ -1,9 +1,10 @@
-// Edge collapse costs four edges at a time in AVX2 registers, for decimate.cpp's planning. Built
-// with -mavx2 (and without FMA, so that no product and sum fuse into one rounding) and called only
-// where the processor has AVX2: the same bits as the one-double code, in half the instructions of
-// its two-lane SSE2 form. It includes nothing that defines inline functions other files also use
-// (Eigen, say): a copy built for AVX2 could be the one the linker keeps for all of them. `nm` on
-// its object shows its two functions and nothing else that links.
+// Edge collapse costs four edges at a time in AVX2 registers, for decimate.cpp's planning, and the
+// faces' planes for its quadrics. Built with -mavx2 (and without FMA, so that no product and sum
+// fuse into one rounding) and called only where the processor has AVX2: the same bits as the
+// one-double code, in half the instructions of its two-lane SSE2 form. It includes nothing that
+// defines inline functions other files also use (Eigen, say): a copy built for AVX2 could be the
+// one the linker keeps for all of them. `nm` on its object shows its three functions and nothing
+// else that links.
 #include "core/remesh/qem_lanes.h"
 
 #if defined(FACET_QEM_AVX2)
