@@ -1325,17 +1325,16 @@ class Decimator {
   // listed before a later collapse of the pass moved or removed one of their ends.
   void drop_late() {
     auto late = [&](Index w, std::size_t i) { return late_[w].pass == pass_ && i < late_[w].listed; };
-    if (plans_at_once()) {
+    auto drop = [&](auto& list, auto ends) {
       std::size_t n = 0;
-      for (std::size_t i = 0; i < fresh_.size(); ++i)
-        if (!late(fresh_[i].u, i) && !late(fresh_[i].v, i)) fresh_[n++] = fresh_[i];
-      fresh_.resize(n);
-    } else {
-      std::size_t n = 0;
-      for (std::size_t i = 0; i < pending_.size(); ++i)
-        if (!late(pending_[i][0], i) && !late(pending_[i][1], i)) pending_[n++] = pending_[i];
-      pending_.resize(n);
-    }
+      for (std::size_t i = 0; i < list.size(); ++i) {
+        const auto [a, b] = ends(list[i]);
+        if (!late(a, i) && !late(b, i)) list[n++] = list[i];
+      }
+      list.resize(n);
+    };
+    if (plans_at_once()) drop(fresh_, [](const Candidate& c) { return std::array<Index, 2>{c.u, c.v}; });
+    else drop(pending_, [](const std::array<Index, 2>& e) { return e; });
     any_late_ = false;
   }
 

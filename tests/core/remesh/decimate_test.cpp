@@ -10,6 +10,7 @@
 
 #include "core/analysis/analyze.h"
 #include "core/analysis/distance.h"
+#include "core/analysis/measures.h"
 #include "core/io/mesh_io.h"
 #include "core/mesh/halfedge_mesh.h"
 #include "core/mesh/mesh_ops.h"
@@ -251,10 +252,9 @@ TEST(Decimate, MeshesBeyondTheCachesKeepTheirPromises) {
 }
 
 // A grid whose left half is flat and right half a bump, large enough for the path beyond the
-// caches (plans made right after each collapse). Plans that cost nothing are tried in the pass
-// that planned them even next to its collapses, and those collapses' earlier plans are dropped:
-// the mesh stays a manifold disc, the target is reached, the flat half stays in its plane and
-// no face folds.
+// caches (plans made right after each collapse), where plans that cost nothing are tried in the
+// pass that planned them even next to its collapses: the mesh stays a manifold disc, the target
+// is reached, the flat half stays in its plane and no face folds.
 TEST(Decimate, FlatPartsBeyondTheCachesKeepTheirPromises) {
   Mesh grid;
   const int n = 402;  // (just beyond: 163 k vertices)
@@ -281,13 +281,8 @@ TEST(Decimate, FlatPartsBeyondTheCachesKeepTheirPromises) {
   EXPECT_EQ(after.boundary_loops, 1u);
   EXPECT_EQ(after.euler, 1);  // (a disc)
   EXPECT_EQ(after.degenerate_faces, 0u);
-  double area = 0;  // (the input's, summed here: analysing 320 k faces takes long under the sanitizers)
-  for (std::size_t f = 0; f < grid.num_faces(); ++f) {
-    const auto c = grid.face(f);
-    const Vec3d p = grid.positions[c[0]].cast<double>(), q = grid.positions[c[1]].cast<double>(), w = grid.positions[c[2]].cast<double>();
-    area += 0.5 * (q - p).cross(w - p).norm();
-  }
-  EXPECT_NEAR(after.area, area, 1e-3);
+  // (The input's area alone: analysing all of its 320 k faces takes long under the sanitizers.)
+  EXPECT_NEAR(after.area, surface_area(HalfedgeMesh::build(grid)), 1e-3);
   std::size_t flat = 0;
   for (const Vec3f& p : r.mesh.positions)
     if (p.x() < 0.45f) {
