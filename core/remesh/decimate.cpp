@@ -405,6 +405,9 @@ class Decimator {
       B.stop = std::max(B.stop, j);
       return made;
     };
+    // At or below the target already: the faces are written back from the lists as they are
+    // (the passes' last end does it otherwise; the output was empty).
+    if (alive_faces_ <= target) end_pass(false);
     while (alive_faces_ > target) {
       std::fill(busy_.begin(), busy_.end(), 0);
       ++pass_;

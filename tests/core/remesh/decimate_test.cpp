@@ -424,6 +424,26 @@ TEST(Decimate, PlacementsAndBadOptions) {
   EXPECT_THROW(decimate(in, o, cancelled), Cancelled);
 }
 
+// A target at or above the input's face count leaves the input as it is (the output was empty:
+// the faces are kept in the vertices' lists during the passes, and none had run).
+TEST(Decimate, TargetsAtOrAboveTheInputKeepIt) {
+  const Mesh in = testing::icosphere(3);
+  const double area = surface_area(HalfedgeMesh::build(in));
+  for (int k = 0; k < 3; ++k) {
+    DecimateOptions o;
+    if (k == 0) o.target_ratio = 1.0;
+    if (k == 1) o.target_faces = in.num_faces();
+    if (k == 2) o.target_faces = 10 * in.num_faces();
+    const auto r = run(in, o);
+    EXPECT_EQ(r.mesh.num_faces(), in.num_faces()) << k;
+    EXPECT_EQ(r.mesh.num_vertices(), in.num_vertices()) << k;
+    EXPECT_EQ(r.report.collapses, 0u) << k;
+    EXPECT_TRUE(r.report.reached_target) << k;
+    EXPECT_NEAR(surface_area(HalfedgeMesh::build(r.mesh)), area, 1e-9 * area) << k;
+    EXPECT_TRUE(report_of(r.mesh).closed) << k;
+  }
+}
+
 // Vertices in no face, one of them at the corner of the box where the Morton order puts it
 // first: the manifold check walked that vertex's empty fan from a face it does not have (a read
 // out of bounds; `facet decimate` crashed on such an OBJ). They are left out of the output.
