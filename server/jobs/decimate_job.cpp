@@ -19,7 +19,7 @@ json decimate_schema() {
        {"max_error", optional_number_param(0, 1e30, "Largest error allowed, in model units (distance to the merged faces' planes).")},
        {"preserve_boundary", bool_param(d.preserve_boundary, "Keep boundary vertices where they are.")},
        {"placement", enum_param({"optimal", "midpoint", "endpoint"}, "optimal",
-                                "Where a collapsed edge goes: the quadric's minimiser (with a search along the edge when it is singular), the midpoint, or the better end.")},
+                                "Where a collapsed edge goes: the quadric's minimiser (with a search along the edge when it is singular; the output's vertices are then fitted to the input), the midpoint, or the better end.")},
        {"prevent_flips", bool_param(d.prevent_flips, "Reject collapses that turn a face by more than 60 degrees (about 80 where no other collapse is left).")},
        {"cost", enum_param({"quadric", "view"}, "quadric",
                            "Order of collapses: quadric error, or view-dependent (far from eye and dense first) so detail stays where the camera looks.")},

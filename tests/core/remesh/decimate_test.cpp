@@ -175,6 +175,29 @@ TEST(Decimate, MaxErrorBoundsTheSampledDistance) {
   }
 }
 
+// The scans that came out farther from their inputs than CGAL's edge_collapse (Garland-Heckbert
+// policies) did in the bench (bench/RESULTS.md: the same measure, relative to the box's
+// diagonal, geometry only) come out no farther now, with the vertices fitted to the input after
+// the collapses: without the fit the bunny at 10% was at Hausdorff 2.45e-3 and RMS 2.65e-4, spot
+// at 1% at Hausdorff 55.8e-3.
+TEST(Decimate, ScansComeOutNoFartherThanCgalsInTheBench) {
+  struct Row {
+    const char* file;
+    double ratio, hausdorff, rms;  // CGAL's, relative
+  };
+  for (const Row& row : {Row{"stanford-bunny.obj", 0.1, 2.42e-3, 2.63e-4}, Row{"spot_triangulated.obj", 0.01, 54.92e-3, 152.67e-4}}) {
+    const Mesh in = without_uvs(triangulate(io::read_mesh_file(data_path(row.file))));
+    const double diag = bounding_box(in).diagonal().norm();
+    DecimateOptions o;
+    o.target_ratio = row.ratio;
+    const auto r = run(in, o);
+    const SurfaceDeviation dev = surface_deviation(in, r.mesh);
+    EXPECT_LE(dev.hausdorff / diag, row.hausdorff) << row.file;
+    EXPECT_LE(dev.rms / diag, row.rms) << row.file;
+    EXPECT_TRUE(report_of(r.mesh).manifold) << row.file;
+  }
+}
+
 TEST(Decimate, UvSeamsStayIntact) {
   // spot has a UV atlas with seams: the decimated mesh keeps one UV per corner from the
   // input's values (interpolated inside charts), and no chart is torn: every output edge
