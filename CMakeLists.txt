@@ -49,6 +49,7 @@ add_library(facet_core STATIC
   core/analysis/analyze.cpp
   core/analysis/distance.cpp
   core/remesh/decimate.cpp
+  core/remesh/fit.cpp
   core/remesh/qem_avx2.cpp
   core/remesh/subdivide.cpp
   core/curves/curves.cpp

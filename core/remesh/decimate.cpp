@@ -3,8 +3,6 @@
 #include "core/remesh/decimate.h"
 
 #include <algorithm>
-#include <bit>
-#include <cfloat>
 #include <cmath>
 #include <cstring>
 #include <Eigen/Cholesky>
@@ -15,11 +13,11 @@
 #include <span>
 #include <utility>
 
-#include "core/analysis/distance.h"
 #include "core/mesh/big_vector.h"
 #include "core/mesh/errors.h"
 #include "core/mesh/halfedge_mesh.h"
 #include "core/mesh/mesh_ops.h"
+#include "core/remesh/fit.h"
 #include "core/remesh/qem_lanes.h"
 
 namespace facet {
@@ -65,20 +63,6 @@ struct Lanes {
   }
 };
 #endif
-
-// Four floats, and a mask of four (GCC's vector extensions: SSE2 on x86-64).
-using F4 = float __attribute__((vector_size(16)));
-using I4 = std::int32_t __attribute__((vector_size(16)));
-inline F4 max4(F4 a, F4 b) { return a > b ? a : b; }  // (maxps, minps, sqrtps on x86-64)
-inline F4 min4(F4 a, F4 b) { return a < b ? a : b; }
-inline F4 sqrt4(F4 x) {
-#if defined(__SSE2__)
-  return F4(_mm_sqrt_ps(__m128(x)));
-#else
-  for (int i = 0; i < 4; ++i) x[i] = std::sqrt(x[i]);
-  return x;
-#endif
-}
 
 // Symmetric 4×4 quadric, upper triangle: xx xy xz xw yy yz yw zz zw ww.
 struct Quadric {
@@ -1070,9 +1054,7 @@ class Decimator {
     __builtin_prefetch(q.q + 9);
   }
 
-  // (Not inlined, and collapse() inlined, as GCC 12 chose until fit_to_input() came; then it
-  // chose the other way round.)
-  [[gnu::noinline]] bool valid(Index gone, Index keep, const Vec3d& pos) {
+  bool valid(Index gone, Index keep, const Vec3d& pos) {
     // The faces that move are listed as the lists are walked for the link condition, and then
     // tested: none may flip or degenerate (every test must pass, so their order does not matter).
     // (By place: the walk of keep's list writes every face, and counts the moved ones.)
@@ -1262,7 +1244,7 @@ class Decimator {
     }
   }
 
-  [[gnu::always_inline]] void collapse(Index gone, Index keep, const Vec3d& pos) {
+  void collapse(Index gone, Index keep, const Vec3d& pos) {
     if (has_tex_ || has_col_) carry_attributes(gone, keep, pos);
     // The faces on the edge (in both lists) go; gone's others move to keep, whose new list
     // (the two merged, in face order) goes to the end of the storage. Every vertex of these
@@ -1440,250 +1422,25 @@ class Decimator {
 
   // After the collapses, a vertex stands where its quadric is least, at the planes' crossing: on
   // a curved part the faces between such vertices cut through the surface (inside where it is
-  // convex). One step of fitting them to the input follows, as the step that fits a mesh's
-  // vertices to its points does in Hoppe et al. 1993, "Mesh Optimization" (E_dist): each input
-  // vertex is taken to the face of its final vertex's fan onto which it projects, where that is
-  // the fan's nearest face to it (otherwise it is left out), at its distance along the face's
-  // normal; each vertex moves by kFitStep of the mean of those distances, weighted by its
-  // barycentric share of them. A step that would turn a face by more than 60° or degenerate it
-  // is not taken by that face's vertices. Locked vertices stay.
+  // convex). One step of fitting them to the input vertices follows (fit.h), each input vertex
+  // with the vertex it collapsed into: from the collapses in reverse order (a kept vertex that
+  // collapsed later already has its own). Where there are many more than kFitPoints per output
+  // vertex (about half as many as faces), every `every`-th input vertex alone (the vertices are
+  // in Morton order: evenly over the surface). (In a file of its own: in this one, it changed
+  // how GCC 12 laid out and inlined the passes, 1-2% slower.)
   static constexpr double kFitStep = 0.4;
-  // Input vertices taken per output vertex at most, evenly through those that collapsed into it
-  // (at 1% of the faces a vertex has about a hundred; the bench's errors come out within 1% of
-  // taking all).
-  static constexpr Index kFitPoints = 24;
-  static constexpr std::size_t kBeyond = std::size_t(1) << 62;  // (a flag on a place in the fan)
-  // (Not inlined: in run(), it changed what GCC 12 inlined into the passes.)
-  [[gnu::noinline]] void fit_to_input() {
+  void fit_to_input() {
     for (Run& r : runs_) r.c = BigVector<Candidate>();  // (done with: less peak memory below)
     spare_ = BigVector<Candidate>();
     fresh_ = BigVector<Candidate>();
     for (std::vector<Candidate>& p : pool_) p = std::vector<Candidate>();
-    const Index V = Index(P_.size());
-    // The output vertices by number (vertex), and each input vertex's final vertex by its number
-    // (into_), from the collapses in reverse order: a kept vertex that collapsed later already has
-    // its own. Then the input vertices by it (a counting sort; vertices in no face are left out):
-    // first[r, r + 1) in members.
-    std::vector<Index> vertex(V);
+    const std::size_t V = P_.size();
     into_.resize(V);
-    Index N = 0;
-    for (Index v = 0; v < V; ++v) {  // (without a branch)
-      const bool out = vf_[v].count != 0;
-      into_[v] = out ? N : kInvalidIndex;
-      vertex[N] = v;
-      N += out;
-    }
-    vertex.resize(N);
+    for (Index v = 0; v < V; ++v) into_[v] = vf_[v].count ? v : kInvalidIndex;
     for (std::size_t i = gone_.size(); i-- > 0;) into_[gone_[i]] = into_[kept_[i]];
-    // Where there are many more than kFitPoints per output vertex, every `every`-th alone (the
-    // vertices are in Morton order: evenly over the surface).
-    const Index every = std::max<Index>(1, V / (kFitPoints * N + 1));
-    std::vector<Index> first(std::size_t(N) + 2, 0);
-    for (Index v = 0; v < V; v += every)
-      if (into_[v] != kInvalidIndex) ++first[into_[v] + 2];
-    for (Index r = 0; r < N; ++r) first[r + 2] += first[r + 1];
-    std::vector<Index> members(first[N + 1]);
-    for (Index v = 0; v < V; v += every)
-      if (into_[v] != kInvalidIndex) members[first[into_[v] + 1]++] = v;
-    // Each output face (a, b, c), relative to a: its unit normal n, what gives a point's
-    // barycentric coordinates (lb = p·u, lc = p·w, la = 1 − lb − lc), and its corners' heights
-    // over the opposite edges, negated. (Floats: the points are taken relative to a vertex of
-    // the face, four faces at a time.)
-    struct Frame {
-      float n[3], u[3], w[3], h[3];
-    };
-    const std::size_t F = tri_.size();
-    std::vector<Frame> frame(F);
-    std::vector<char> flat(F, 0);  // no normal (in floats)
-    std::vector<float> twice_area(F, 0);
-    for (std::size_t f0 = 0; f0 < F; f0 += 4) {
-      F4 e[3][3];  // e[k][x]: the edges b − a, c − a, c − b
-      for (std::size_t i = 0; i < 4; ++i) {
-        const auto& t = tri_[std::min(f0 + i, F - 1)];
-        for (int x = 0; x < 3; ++x) {
-          e[0][x][i] = float(P_[t[1]][x] - P_[t[0]][x]);
-          e[1][x][i] = float(P_[t[2]][x] - P_[t[0]][x]);
-          e[2][x][i] = float(P_[t[2]][x] - P_[t[1]][x]);
-        }
-      }
-      auto cross = [](const F4* a, const F4* b, F4* out) {
-        out[0] = a[1] * b[2] - a[2] * b[1];
-        out[1] = a[2] * b[0] - a[0] * b[2];
-        out[2] = a[0] * b[1] - a[1] * b[0];
-      };
-      F4 nrm[3], u[3], w[3];  // (nrm: the normal, its length twice the area)
-      cross(e[0], e[1], nrm);
-      const F4 len2 = nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2], len = sqrt4(len2), inv2 = 1 / len2, inv = 1 / len;
-      cross(e[1], nrm, u);
-      cross(nrm, e[0], w);
-      F4 h[3];
-      for (int k = 0; k < 3; ++k) h[2 - k] = -len / sqrt4(e[k][0] * e[k][0] + e[k][1] * e[k][1] + e[k][2] * e[k][2]);
-      for (std::size_t i = 0; i < 4 && f0 + i < F; ++i) {
-        const std::size_t f = f0 + i;
-        if (!(len2[i] > 0) || !(len2[i] < INFINITY) || !(h[0][i] < 0 && h[1][i] < 0 && h[2][i] < 0)) {
-          flat[f] = 1;
-          continue;
-        }
-        Frame& fr = frame[f];
-        for (int x = 0; x < 3; ++x) {
-          fr.n[x] = nrm[x][i] * inv[i];
-          fr.u[x] = u[x][i] * inv2[i];
-          fr.w[x] = w[x][i] * inv2[i];
-          fr.h[x] = h[x][i];
-        }
-        twice_area[f] = len[i];
-      }
-    }
-    // Per face: the distances its points gave, times each corner's share, and the shares.
-    std::vector<std::array<double, 6>> per_face(F, {0, 0, 0, 0, 0, 0});
-    constexpr std::size_t kGroups = kFitPoints / 4;
-    F4 px[kGroups], py[kGroups], pz[kGroups], best[kGroups], lowest[kGroups];
-    float chosen[kFitPoints];  // per point: the nearest face's squared distance (its place in the fan: at)
-    std::size_t at[kFitPoints];
-    std::vector<Index> fan;
-    std::vector<Vec3f> origin;  // of each fan face's frame, relative to r
-    for (Index id = 0; id < N; ++id) {
-      if (first[id] == first[id + 1]) continue;
-      const Index r = vertex[id];
-      fan.clear();
-      origin.clear();
-      for (const Corner& c : faces(r))
-        if (!flat[c.face()]) {
-          fan.push_back(c.face());
-          origin.push_back((P_[tri_[c.face()][0]] - P_[r]).cast<float>());
-        }
-      const std::size_t m = fan.size();
-      if (m == 0) continue;
-      // The points, relative to r, four to a group (the last filled up with NaN, in no face).
-      const Index step = (first[id + 1] - first[id] + kFitPoints - 1) / kFitPoints;
-      std::size_t n = 0;
-      for (Index k = first[id]; k < first[id + 1]; k += step, ++n) {
-        const Vec3d p = origin_[members[k]].cast<double>() - P_[r];
-        px[n / 4][n % 4] = float(p.x());
-        py[n / 4][n % 4] = float(p.y());
-        pz[n / 4][n % 4] = float(p.z());
-        chosen[n] = std::bit_cast<float>(std::bit_cast<std::int32_t>(FLT_MAX) & ~0xFF);
-        at[n] = m;
-      }
-      const std::size_t groups = (n + 3) / 4;
-      for (std::size_t k = n; k < 4 * groups; ++k) px[k / 4][k % 4] = py[k / 4][k % 4] = pz[k / 4][k % 4] = NAN;
-      // Each point's nearest face, where it projects into it: the nearest of those it projects
-      // into, by the distance to the plane, unless a face it projects beyond is nearer still.
-      // Beyond a face the distance to it is at least that to its plane and to the line of the
-      // edge it is farthest beyond: only where this puts one nearer are they measured. Four
-      // points at a time; the faces' places ride in the low 8 bits of the distances, so that the
-      // least is where it is (256 faces at a time).
-      const F4 zero = F4{}, none = F4{} + FLT_MAX;
-      const I4 place_bits = I4{} + 0xFF;
-      for (std::size_t c0 = 0; c0 < m; c0 += 256) {
-        const std::size_t c1 = std::min(m, c0 + 256);
-        for (std::size_t g = 0; g < groups; ++g) {
-          best[g] = none;
-          lowest[g] = none;
-        }
-        for (std::size_t i = c0; i < c1; ++i) {
-          const Frame& fr = frame[fan[i]];
-          const F4 n0 = zero + fr.n[0], n1 = zero + fr.n[1], n2 = zero + fr.n[2], u0 = zero + fr.u[0], u1 = zero + fr.u[1], u2 = zero + fr.u[2];
-          const F4 w0 = zero + fr.w[0], w1 = zero + fr.w[1], w2 = zero + fr.w[2], h0 = zero + fr.h[0], h1 = zero + fr.h[1], h2 = zero + fr.h[2];
-          const F4 ox = zero + origin[i].x(), oy = zero + origin[i].y(), oz = zero + origin[i].z();
-          const I4 place = I4{} + std::int32_t(i - c0);
-          for (std::size_t g = 0; g < groups; ++g) {
-            const F4 qx = px[g] - ox, qy = py[g] - oy, qz = pz[g] - oz;
-            const F4 d = qx * n0 + qy * n1 + qz * n2;
-            const F4 b1 = qx * u0 + qy * u1 + qz * u2;
-            const F4 b2 = qx * w0 + qy * w1 + qz * w2;
-            const F4 b0 = 1 - b1 - b2;
-            const F4 o0 = b0 * h0, o1 = b1 * h1, o2 = b2 * h2;  // (h: the heights, negated)
-            const F4 out = max4(max4(o0, o1), max4(o2, zero));
-            const F4 d2 = d * d;
-            lowest[g] = min4(lowest[g], d2 + out * out);  // (d2 itself where p projects into it)
-            const I4 in = out == zero;
-            const F4 near = in ? d2 : none;
-            best[g] = min4(best[g], F4((I4(near) & ~place_bits) | place));
-          }
-        }
-        for (std::size_t k = 0; k < n; ++k) {
-          const float b = best[k / 4][k % 4];
-          const std::int32_t bits = std::bit_cast<std::int32_t>(b);
-          const float d2 = std::bit_cast<float>(bits & ~0xFF);
-          if (d2 < chosen[k]) {  // (none: FLT_MAX, and so above every chosen once the bits go)
-            chosen[k] = d2;
-            at[k] = c0 + std::size_t(bits & 0xFF);
-          }
-          // Beyond a face, perhaps nearer (rare): not taken (below) unless measured farther.
-          if (lowest[k / 4][k % 4] < d2) at[k] |= kBeyond;
-        }
-      }
-      for (std::size_t k = 0; k < n; ++k) {
-        if ((at[k] & ~kBeyond) >= m) continue;
-        const std::size_t i = at[k] & ~kBeyond;
-        const Vec3d p(px[k / 4][k % 4], py[k / 4][k % 4], pz[k / 4][k % 4]);
-        const auto& t = tri_[fan[i]];
-        const Vec3d a = P_[t[0]] - P_[r];
-        if (at[k] & kBeyond) {
-          const double d2 = (closest_point_on_triangle(p, a, P_[t[1]] - P_[r], P_[t[2]] - P_[r]) - p).squaredNorm();
-          bool nearest = true;
-          for (std::size_t j = 0; j < m && nearest; ++j)
-            if (j != i) {
-              const auto& u = tri_[fan[j]];
-              nearest = (closest_point_on_triangle(p, P_[u[0]] - P_[r], P_[u[1]] - P_[r], P_[u[2]] - P_[r]) - p).squaredNorm() >= d2;
-            }
-          if (!nearest) continue;
-        }
-        // Its distance along the face's normal and its barycentric coordinates, from the frame.
-        const Frame& fr = frame[fan[i]];
-        const Vec3d q = p - a;
-        const double d = q.x() * fr.n[0] + q.y() * fr.n[1] + q.z() * fr.n[2];
-        const double b1 = q.x() * fr.u[0] + q.y() * fr.u[1] + q.z() * fr.u[2];
-        const double b2 = q.x() * fr.w[0] + q.y() * fr.w[1] + q.z() * fr.w[2];
-        const double b0 = 1 - b1 - b2;
-        std::array<double, 6>& s = per_face[fan[i]];
-        s[0] += b0 * d;
-        s[1] += b1 * d;
-        s[2] += b2 * d;
-        s[3] += b0;
-        s[4] += b1;
-        s[5] += b2;
-      }
-    }
-    // The steps: per output vertex, Σ share · distance · normal over Σ share.
-    std::vector<std::array<double, 4>> step(N, {0, 0, 0, 0});
-    for (std::size_t f = 0; f < F; ++f) {
-      const std::array<double, 6>& s = per_face[f];
-      if (!(s[3] + s[4] + s[5] > 0)) continue;
-      for (int j = 0; j < 3; ++j) {
-        std::array<double, 4>& to = step[into_[tri_[f][j]]];
-        for (int x = 0; x < 3; ++x) to[x] += s[j] * double(frame[f].n[x]);
-        to[3] += s[3 + j];
-      }
-    }
-    std::vector<char> moves(N, 0);
-    for (Index id = 0; id < N; ++id) {
-      std::array<double, 4>& s = step[id];
-      if (!(s[3] > 0) || locked_[vertex[id]]) continue;
-      for (int x = 0; x < 3; ++x) s[x] *= kFitStep / s[3];
-      moves[id] = 1;
-    }
-    // The faces the steps would turn too far, or degenerate: their corners stay.
-    auto moved = [&](Index id) { return moves[id] ? Vec3d(P_[vertex[id]] + Vec3d(step[id][0], step[id][1], step[id][2])) : P_[vertex[id]]; };
-    for (bool again = true; again;) {
-      again = false;
-      for (const auto& t : tri_) {
-        const Index a = into_[t[0]], b = into_[t[1]], c = into_[t[2]];
-        if (!(moves[a] | moves[b] | moves[c])) continue;
-        const std::size_t f = std::size_t(&t - tri_.data());
-        const Vec3d pa = moved(a), e1 = moved(b) - pa, n1 = e1.cross(moved(c) - pa);
-        const double l0 = twice_area[f], l1 = n1.norm();  // (l0: 0 where there is no frame)
-        bool ok = l1 > 1e-12 * std::max(l0, e1.squaredNorm());
-        const Frame& fr = frame[f];
-        if (opt_.prevent_flips && l0 > 0) ok = ok && fr.n[0] * n1.x() + fr.n[1] * n1.y() + fr.n[2] * n1.z() >= 0.5 * l1;
-        if (ok) continue;
-        moves[a] = moves[b] = moves[c] = 0;
-        again = true;
-      }
-    }
-    for (Index id = 0; id < N; ++id)
-      if (moves[id]) P_[vertex[id]] = moved(id);
+    const std::size_t every = std::max<std::size_t>(1, V / (detail::kFitPoints * (alive_faces_ / 2 + 1)));
+    detail::fit_to_points({P_.data(), V}, {tri_.data(), tri_.size()}, {locked_.data(), V}, {origin_.data(), V}, {into_.data(), V}, every,
+                          kFitStep, opt_.prevent_flips);
   }
 
   Mesh output() const {
@@ -1781,7 +1538,7 @@ class Decimator {
   std::size_t n_moved_ = 0;
   const bool avx2_ = detail::has_avx2_edge_costs();
   const bool fits_ = opt_.placement == Placement::Optimal;  // (declared after opt_)
-  BigVector<Index> into_;    // fit_to_input()'s: per input vertex, the number of its output vertex
+  BigVector<Index> into_;    // fit_to_input()'s: per input vertex, the vertex it went into
   BigVector<Vec3f> origin_;  // per input vertex: its position in the input
   std::vector<double> costs_;  // plan_edges' scratch
   double max_eye_ = 0, max_len_ = 0;

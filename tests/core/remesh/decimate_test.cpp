@@ -14,6 +14,7 @@
 #include "core/io/mesh_io.h"
 #include "core/mesh/halfedge_mesh.h"
 #include "core/mesh/mesh_ops.h"
+#include "core/remesh/fit.h"
 #include "core/remesh/qem_lanes.h"
 #include "tests/test_meshes.h"
 
@@ -196,6 +197,41 @@ TEST(Decimate, ScansComeOutNoFartherThanCgalsInTheBench) {
     EXPECT_LE(dev.rms / diag, row.rms) << row.file;
     EXPECT_TRUE(report_of(r.mesh).manifold) << row.file;
   }
+}
+
+// The fitting step alone: a coarse sphere (its vertices on the unit sphere, so its faces cut
+// inside) fitted to points on the unit sphere, each with its nearest coarse vertex. Every vertex
+// moves outward, the points come nearer the surface, and a locked vertex stays.
+TEST(Decimate, FittingTakesTheVerticesTowardThePoints) {
+  const Mesh coarse = testing::icosphere(1), fine = testing::icosphere(4);
+  std::vector<Vec3d> P;
+  for (const Vec3f& p : coarse.positions) P.push_back(p.cast<double>());
+  std::vector<std::array<Index, 3>> faces;
+  for (std::size_t f = 0; f < coarse.num_faces(); ++f) faces.push_back({coarse.face(f)[0], coarse.face(f)[1], coarse.face(f)[2]});
+  std::vector<Vec3f> points;
+  std::vector<Index> owner;
+  for (const Vec3f& q : fine.positions) {
+    points.push_back(q.normalized());
+    Index nearest = 0;
+    for (Index v = 1; v < P.size(); ++v)
+      if ((P[v] - q.cast<double>()).norm() < (P[nearest] - q.cast<double>()).norm()) nearest = v;
+    owner.push_back(nearest);
+  }
+  std::vector<char> locked(P.size(), 0);
+  locked[0] = 1;
+  auto mean_distance = [&](const std::vector<Vec3d>& at) {
+    Mesh m = coarse;
+    for (std::size_t v = 0; v < at.size(); ++v) m.positions[v] = at[v].cast<float>();
+    const SurfaceDistance sd(m);
+    double sum = 0;
+    for (const Vec3f& q : points) sum += sd.distance(q.cast<double>());
+    return sum / double(points.size());
+  };
+  const std::vector<Vec3d> before = P;
+  detail::fit_to_points(P, faces, locked, points, owner, 1, 0.4, true);
+  EXPECT_EQ(P[0], before[0]);
+  for (std::size_t v = 1; v < P.size(); ++v) EXPECT_GT(P[v].norm(), 1.001) << v;
+  EXPECT_LT(mean_distance(P), 0.8 * mean_distance(before));
 }
 
 TEST(Decimate, UvSeamsStayIntact) {
