@@ -1435,11 +1435,11 @@ class Decimator {
     fresh_ = BigVector<Candidate>();
     for (std::vector<Candidate>& p : pool_) p = std::vector<Candidate>();
     const std::size_t V = P_.size();
-    into_.resize(V);
-    for (Index v = 0; v < V; ++v) into_[v] = vf_[v].count ? v : kInvalidIndex;
-    for (std::size_t i = gone_.size(); i-- > 0;) into_[gone_[i]] = into_[kept_[i]];
+    std::vector<Index> into(V);  // per input vertex: the vertex it went into
+    for (Index v = 0; v < V; ++v) into[v] = vf_[v].count ? v : kInvalidIndex;
+    for (std::size_t i = gone_.size(); i-- > 0;) into[gone_[i]] = into[kept_[i]];
     const std::size_t every = std::max<std::size_t>(1, V / (detail::kFitPoints * (alive_faces_ / 2 + 1)));
-    detail::fit_to_points({P_.data(), V}, {tri_.data(), tri_.size()}, {locked_.data(), V}, {origin_.data(), V}, {into_.data(), V}, every,
+    detail::fit_to_points({P_.data(), V}, {tri_.data(), tri_.size()}, {locked_.data(), V}, {origin_.data(), V}, into, every,
                           kFitStep, opt_.prevent_flips);
   }
 
@@ -1538,7 +1538,6 @@ class Decimator {
   std::size_t n_moved_ = 0;
   const bool avx2_ = detail::has_avx2_edge_costs();
   const bool fits_ = opt_.placement == Placement::Optimal;  // (declared after opt_)
-  BigVector<Index> into_;    // fit_to_input()'s: per input vertex, the vertex it went into
   BigVector<Vec3f> origin_;  // per input vertex: its position in the input
   std::vector<double> costs_;  // plan_edges' scratch
   double max_eye_ = 0, max_len_ = 0;
