@@ -1425,8 +1425,8 @@ class Decimator {
   // convex). One step of fitting them to the input vertices follows (fit.h), each input vertex
   // with the vertex it collapsed into: from the collapses in reverse order (a kept vertex that
   // collapsed later already has its own). Where there are many more than kFitPoints per output
-  // vertex (about half as many as faces), every `every`-th input vertex alone (the vertices are
-  // in Morton order: evenly over the surface). (In a file of its own: in this one, it changed
+  // vertex, every `every`-th input vertex alone (the vertices are in Morton order: evenly over the
+  // surface). (In a file of its own: in this one, it changed
   // how GCC 12 laid out and inlined the passes, 1-2% slower.)
   static constexpr double kFitStep = 0.4;
   void fit_to_input() {
@@ -1435,12 +1435,20 @@ class Decimator {
     fresh_ = BigVector<Candidate>();
     for (std::vector<Candidate>& p : pool_) p = std::vector<Candidate>();
     const std::size_t V = P_.size();
-    std::vector<Index> into(V);  // per input vertex: the vertex it went into
-    for (Index v = 0; v < V; ++v) into[v] = vf_[v].count ? v : kInvalidIndex;
+    // The output's vertices by number, and per input vertex the number of the one it went into.
+    std::vector<Index> vertex(V), into(V);
+    Index n = 0;
+    for (Index v = 0; v < V; ++v) {  // (without a branch)
+      const bool out = vf_[v].count != 0;
+      into[v] = out ? n : kInvalidIndex;
+      vertex[n] = v;
+      n += out;
+    }
+    vertex.resize(n);
     for (std::size_t i = gone_.size(); i-- > 0;) into[gone_[i]] = into[kept_[i]];
-    const std::size_t every = std::max<std::size_t>(1, V / (detail::kFitPoints * (alive_faces_ / 2 + 1)));
-    detail::fit_to_points({P_.data(), V}, {tri_.data(), tri_.size()}, {locked_.data(), V}, {origin_.data(), V}, into, every,
-                          kFitStep, opt_.prevent_flips);
+    const std::size_t every = std::max<std::size_t>(1, V / (detail::kFitPoints * (n + 1)));
+    detail::fit_to_points({P_.data(), V}, {tri_.data(), tri_.size()}, vertex, into, {locked_.data(), V}, {origin_.data(), V}, into,
+                          every, kFitStep, opt_.prevent_flips);  // (an input vertex in the output: its own number)
   }
 
   Mesh output() const {

@@ -41,23 +41,13 @@ constexpr std::size_t kBeyond = std::size_t(1) << 62;  // (a flag on a place in 
 
 }  // namespace
 
-void fit_to_points(std::span<Vec3d> P, std::span<const std::array<Index, 3>> faces, std::span<const char> locked,
-                   std::span<const Vec3f> points, std::span<const Index> owner, std::size_t stride, double step_size,
-                   bool prevent_flips) {
-  const std::size_t V = P.size(), F = faces.size();
-  // The faces' vertices by number (id, vertex), their fans (fan_first[r, r + 1) in fan_faces),
-  // and the points by their vertex (first[r, r + 1) in members).
-  std::vector<Index> id(V, 0), vertex(V);
-  for (const auto& t : faces)
-    for (Index v : t) id[v] = 1;
-  Index N = 0;
-  for (std::size_t v = 0; v < V; ++v) {  // (in the vertices' order, without a branch)
-    const bool used = id[v] != 0;
-    id[v] = used ? N : kInvalidIndex;
-    vertex[N] = Index(v);
-    N += used;
-  }
-  vertex.resize(N);
+void fit_to_points(std::span<Vec3d> P, std::span<const std::array<Index, 3>> faces, std::span<const Index> vertex,
+                   std::span<const Index> id, std::span<const char> locked, std::span<const Vec3f> points,
+                   std::span<const Index> owner, std::size_t stride, double step_size, bool prevent_flips) {
+  const std::size_t F = faces.size();
+  const Index N = Index(vertex.size());
+  // The vertices' fans (fan_first[r, r + 1) in fan_faces), and the points by their vertex
+  // (first[r, r + 1) in members).
   std::vector<Index> fan_first(std::size_t(N) + 2, 0), fan_faces(3 * F);
   for (const auto& t : faces)
     for (Index v : t) ++fan_first[id[v] + 2];
@@ -66,11 +56,11 @@ void fit_to_points(std::span<Vec3d> P, std::span<const std::array<Index, 3>> fac
     for (Index v : faces[f]) fan_faces[fan_first[id[v] + 1]++] = Index(f);
   std::vector<Index> first(std::size_t(N) + 2, 0);
   for (std::size_t i = 0; i < points.size(); i += stride)
-    if (owner[i] != kInvalidIndex && id[owner[i]] != kInvalidIndex) ++first[id[owner[i]] + 2];
+    if (owner[i] != kInvalidIndex) ++first[owner[i] + 2];
   for (Index r = 0; r < N; ++r) first[r + 2] += first[r + 1];
   std::vector<Index> members(first[N + 1]);
   for (std::size_t i = 0; i < points.size(); i += stride)
-    if (owner[i] != kInvalidIndex && id[owner[i]] != kInvalidIndex) members[first[id[owner[i]] + 1]++] = Index(i);
+    if (owner[i] != kInvalidIndex) members[first[owner[i] + 1]++] = Index(i);
   // The faces' frames, four faces at a time.
   std::vector<Frame> frame(F);
   std::vector<char> flat(F, 0);  // no normal (in floats)

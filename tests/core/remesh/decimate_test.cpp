@@ -219,6 +219,8 @@ TEST(Decimate, FittingTakesTheVerticesTowardThePoints) {
   }
   std::vector<char> locked(P.size(), 0);
   locked[0] = 1;
+  std::vector<Index> vertex(P.size());  // (every vertex is in a face: numbered as it is, and so id = vertex)
+  for (Index v = 0; v < P.size(); ++v) vertex[v] = v;
   auto mean_distance = [&](const std::vector<Vec3d>& at) {
     Mesh m = coarse;
     for (std::size_t v = 0; v < at.size(); ++v) m.positions[v] = at[v].cast<float>();
@@ -228,7 +230,7 @@ TEST(Decimate, FittingTakesTheVerticesTowardThePoints) {
     return sum / double(points.size());
   };
   const std::vector<Vec3d> before = P;
-  detail::fit_to_points(P, faces, locked, points, owner, 1, 0.4, true);
+  detail::fit_to_points(P, faces, vertex, vertex, locked, points, owner, 1, 0.4, true);
   EXPECT_EQ(P[0], before[0]);
   for (std::size_t v = 1; v < P.size(); ++v) EXPECT_GT(P[v].norm(), 1.001) << v;
   EXPECT_LT(mean_distance(P), 0.8 * mean_distance(before));
