@@ -434,7 +434,7 @@ class Decimator {
       list_edges(edges);
       plan(std::move(edges));  // (nothing was made: no new plans wait)
     }
-    if (fits_ && collapses > 0) fit_to_input();
+    if (fits_ && collapses > 0) fit_to_input(progress);
     progress.update("collapse", 1.0);
     DecimateResult r;
     r.mesh = output();
@@ -1429,7 +1429,7 @@ class Decimator {
   // surface). (In a file of its own: in this one, it changed
   // how GCC 12 laid out and inlined the passes, 1-2% slower.)
   static constexpr double kFitStep = 0.4;
-  void fit_to_input() {
+  void fit_to_input(const Progress& progress) {
     for (Run& r : runs_) r.c = BigVector<Candidate>();  // (done with: less peak memory below)
     spare_ = BigVector<Candidate>();
     fresh_ = BigVector<Candidate>();
@@ -1448,7 +1448,7 @@ class Decimator {
     for (std::size_t i = gone_.size(); i-- > 0;) into[gone_[i]] = into[kept_[i]];
     const std::size_t every = std::max<std::size_t>(1, V / (detail::kFitPoints * (n + 1)));
     detail::fit_to_points({P_.data(), V}, {tri_.data(), tri_.size()}, vertex, into, {locked_.data(), V}, {origin_.data(), V}, into,
-                          every, kFitStep, opt_.prevent_flips);  // (an input vertex in the output: its own number)
+                          every, kFitStep, opt_.prevent_flips, progress);  // (an input vertex in the output: its own number)
   }
 
   Mesh output() const {

@@ -43,7 +43,7 @@ constexpr std::size_t kBeyond = std::size_t(1) << 62;  // (a flag on a place in 
 
 void fit_to_points(std::span<Vec3d> P, std::span<const std::array<Index, 3>> faces, std::span<const Index> vertex,
                    std::span<const Index> id, std::span<const char> locked, std::span<const Vec3f> points,
-                   std::span<const Index> owner, std::size_t stride, double step_size, bool prevent_flips) {
+                   std::span<const Index> owner, std::size_t stride, double step_size, bool prevent_flips, const Progress& progress) {
   const std::size_t F = faces.size();
   const Index N = Index(vertex.size());
   // The vertices' fans (fan_first[r, r + 1) in fan_faces), and the points by their vertex
@@ -117,6 +117,7 @@ void fit_to_points(std::span<Vec3d> P, std::span<const std::array<Index, 3>> fac
   std::vector<Index> fan;
   std::vector<Vec3f> origin;  // of each fan face's frame, relative to r
   for (Index rid = 0; rid < N; ++rid) {
+    if (rid % 4096 == 0) progress.check();
     if (first[rid] == first[rid + 1]) continue;
     const Index r = vertex[rid];
     fan.clear();

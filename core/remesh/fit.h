@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <span>
 
+#include "core/mesh/progress.h"
 #include "core/mesh/types.h"
 
 namespace facet::detail {
@@ -21,9 +22,9 @@ inline constexpr std::size_t kFitPoints = 16;
 //! of those distances, weighted by its barycentric share of them. Of a vertex's points every
 //! `stride`-th counts, and at most kFitPoints, evenly. A step that would turn a face by more than
 //! 60° (with `prevent_flips`) or degenerate it is not taken by that face's vertices; `locked`
-//! vertices stay.
+//! vertices stay. Throws Cancelled once `progress` is cancelled.
 void fit_to_points(std::span<Vec3d> positions, std::span<const std::array<Index, 3>> faces, std::span<const Index> vertex,
                    std::span<const Index> id, std::span<const char> locked, std::span<const Vec3f> points,
-                   std::span<const Index> owner, std::size_t stride, double step, bool prevent_flips);
+                   std::span<const Index> owner, std::size_t stride, double step, bool prevent_flips, const Progress& progress);
 
 }  // namespace facet::detail

@@ -230,7 +230,8 @@ TEST(Decimate, FittingTakesTheVerticesTowardThePoints) {
     return sum / double(points.size());
   };
   const std::vector<Vec3d> before = P;
-  detail::fit_to_points(P, faces, vertex, vertex, locked, points, owner, 1, 0.4, true);
+  const Progress progress;
+  detail::fit_to_points(P, faces, vertex, vertex, locked, points, owner, 1, 0.4, true, progress);
   EXPECT_EQ(P[0], before[0]);
   for (std::size_t v = 1; v < P.size(); ++v) EXPECT_GT(P[v].norm(), 1.001) << v;
   EXPECT_LT(mean_distance(P), 0.8 * mean_distance(before));
