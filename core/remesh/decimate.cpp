@@ -1426,8 +1426,8 @@ class Decimator {
   // with the vertex it collapsed into: from the collapses in reverse order (a kept vertex that
   // collapsed later already has its own). Where there are many more than kFitPoints per output
   // vertex, every `every`-th input vertex alone (the vertices are in Morton order: evenly over the
-  // surface). (In a file of its own: in this one, it changed
-  // how GCC 12 laid out and inlined the passes, 1-2% slower.)
+  // surface). (In a file of its own: in this one, it changed how GCC 12 laid out and inlined the
+  // passes, 1-2% slower.)
   static constexpr double kFitStep = 0.4;
   void fit_to_input(const Progress& progress) {
     for (Run& r : runs_) r.c = BigVector<Candidate>();  // (done with: less peak memory below)

@@ -63,8 +63,7 @@ void fit_to_points(std::span<Vec3d> P, std::span<const std::array<Index, 3>> fac
     if (owner[i] != kInvalidIndex) members[first[owner[i] + 1]++] = Index(i);
   // The faces' frames, four faces at a time.
   std::vector<Frame> frame(F);
-  std::vector<char> flat(F, 0);  // no normal (in floats)
-  std::vector<float> twice_area(F, 0);
+  std::vector<float> twice_area(F, 0);  // (0: no normal in floats, and no frame)
   for (std::size_t f0 = 0; f0 < F; f0 += 4) {
     F4 e[3][3];  // e[k][x]: the edges b − a, c − a, c − b (put together in registers)
     {
@@ -94,10 +93,7 @@ void fit_to_points(std::span<Vec3d> P, std::span<const std::array<Index, 3>> fac
     for (int k = 0; k < 3; ++k) h[2 - k] = -len / sqrt4(e[k][0] * e[k][0] + e[k][1] * e[k][1] + e[k][2] * e[k][2]);
     for (std::size_t i = 0; i < 4 && f0 + i < F; ++i) {
       const std::size_t f = f0 + i;
-      if (!(len2[i] > 0) || !(len2[i] < INFINITY) || !(h[0][i] < 0 && h[1][i] < 0 && h[2][i] < 0)) {
-        flat[f] = 1;
-        continue;
-      }
+      if (!(len2[i] > 0) || !(len2[i] < INFINITY) || !(h[0][i] < 0 && h[1][i] < 0 && h[2][i] < 0)) continue;
       Frame& fr = frame[f];
       for (int x = 0; x < 3; ++x) {
         fr.n[x] = nrm[x][i] * inv[i];
@@ -123,7 +119,7 @@ void fit_to_points(std::span<Vec3d> P, std::span<const std::array<Index, 3>> fac
     fan.clear();
     origin.clear();
     for (Index k = fan_first[rid]; k < fan_first[rid + 1]; ++k)
-      if (!flat[fan_faces[k]]) {
+      if (twice_area[fan_faces[k]] > 0) {
         fan.push_back(fan_faces[k]);
         origin.push_back((P[faces[fan_faces[k]][0]] - P[r]).cast<float>());
       }
